@@ -1,0 +1,9 @@
+"""The Blender layer of AxiSym: operators and panels that call `core`."""
+
+
+def register():
+    pass
+
+
+def unregister():
+    pass

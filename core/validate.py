@@ -1,0 +1,181 @@
+"""The one input validator: every entry point of core passes meshes through here.
+
+Bad input raises `ValueError` with a message a restorer can act on. Repairs
+that lose nothing of substance (degenerate faces, duplicate or unreferenced
+vertices) are made and reported in `CleanMesh.notes`, and `vertex_map` carries
+results on the cleaned mesh back to the caller's vertices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import igl
+import numpy as np
+import scipy.sparse as sp
+
+MIN_VERTICES = 100
+MIN_FACES = 100
+
+
+@dataclass
+class CleanMesh:
+    """A validated triangle mesh and how it relates to the input.
+
+    Attributes
+    ----------
+    V : (n, 3) float
+        Vertices of the cleaned mesh.
+    F : (m, 3) int
+        Triangles of the cleaned mesh, all of non-zero area.
+    vertex_map : (n_input,) int
+        For each input vertex, its index in `V`, or -1 if it was dropped
+        (unreferenced by any face).
+    n_components : int
+        Number of connected components of the cleaned mesh. All of them are
+        analysed together: the fragments of one vessel share its axis.
+    notes : list of str
+        What was repaired, in words.
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    vertex_map: np.ndarray
+    n_components: int
+    notes: list = field(default_factory=list)
+
+    def to_input(self, values, fill=0.0):
+        """Carry per-vertex `values` (n, ...) on the cleaned mesh back to the input vertices."""
+        values = np.asarray(values)
+        out = np.full((len(self.vertex_map),) + values.shape[1:], fill, dtype=values.dtype)
+        kept = self.vertex_map >= 0
+        out[kept] = values[self.vertex_map[kept]]
+        return out
+
+
+def validate_points(V, name="V"):
+    """Check an (n, 3) array of finite coordinates; return it as float64."""
+    try:
+        V = np.asarray(V, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be an (n, 3) array of numbers") from err
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (n, 3); got {V.shape}")
+    if len(V) == 0:
+        raise ValueError("the mesh is empty: it has no vertices")
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        raise ValueError(
+            f"{int(bad.sum())} vertices have NaN or infinite coordinates "
+            f"(first at index {int(np.flatnonzero(bad)[0])}); fix or delete them first"
+        )
+    return V
+
+
+def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
+    """Validate and clean a triangle mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertex positions.
+    F : (m, 3) int
+        Triangle indices into `V`.
+    min_vertices : int
+        Fewest vertices (after cleaning) worth analysing.
+    merge_tolerance : float
+        Vertices closer than this fraction of the bounding-box diagonal are
+        merged (scans often split vertices along seams).
+
+    Returns
+    -------
+    CleanMesh
+
+    Raises
+    ------
+    ValueError
+        Empty mesh, wrong shapes, non-finite coordinates, face indices out of
+        range, a point cloud (no faces), no face of non-zero area, or a mesh
+        too small to analyse.
+    """
+    V = validate_points(V)
+    if F is None or np.size(F) == 0:
+        raise ValueError(
+            f"the mesh has {len(V)} vertices but no faces: point clouds are not "
+            "supported; mesh it first (for example Poisson reconstruction)"
+        )
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise ValueError(f"F must have shape (m, 3) (triangles); got {F.shape}")
+    if not np.issubdtype(F.dtype, np.integer):
+        if not np.all(np.isfinite(F)) or np.any(F != np.round(F)):
+            raise ValueError("F must hold whole vertex indices")
+    F = F.astype(np.int64)
+    if F.min() < 0 or F.max() >= len(V):
+        raise ValueError(
+            f"face indices must lie in [0, {len(V) - 1}]; found {F.min()}..{F.max()}"
+        )
+    notes = []
+    n_input = len(V)
+
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    if diag == 0:
+        raise ValueError("all vertices coincide: the mesh has no extent")
+
+    # Merge coincident vertices first: it turns split seams into shared edges
+    # and exposes faces that collapse to an edge or a point.
+    SV, SVI, SVJ, SF = igl.remove_duplicate_vertices(V, F, merge_tolerance * diag)
+    SVJ = np.asarray(SVJ).ravel()
+    if len(SV) < len(V):
+        notes.append(f"merged {len(V) - len(SV)} duplicate vertices")
+    V, F = np.asarray(SV, dtype=float), np.asarray(SF, dtype=np.int64)
+    vertex_map = SVJ.astype(np.int64)
+
+    collapsed = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
+    area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    degenerate = collapsed | (area2 <= (1e-12 * diag) ** 2)
+    if degenerate.any():
+        notes.append(f"dropped {int(degenerate.sum())} degenerate (zero-area) faces")
+        F = F[~degenerate]
+    if len(F) == 0:
+        raise ValueError("every face of the mesh has zero area: there is no surface to analyse")
+
+    # Duplicate faces (the same three vertices) add nothing but weight.
+    key = np.sort(F, axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    if len(first) < len(F):
+        notes.append(f"dropped {len(F) - len(first)} duplicate faces")
+        F = F[np.sort(first)]
+
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    if not used.all():
+        notes.append(f"ignored {int((~used).sum())} vertices that no face uses")
+        new_index = np.cumsum(used) - 1
+        new_index[~used] = -1
+        V = V[used]
+        F = new_index[F]
+        vertex_map = new_index[vertex_map]
+
+    if len(V) < min_vertices or len(F) < MIN_FACES:
+        raise ValueError(
+            f"the mesh is too small to analyse: {len(V)} vertices and {len(F)} faces "
+            f"after cleaning (at least {min_vertices} and {MIN_FACES} are needed)"
+        )
+
+    n = len(V)
+    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    A = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr()
+    n_components, _ = sp.csgraph.connected_components(A, directed=False)
+    if n_components > 1:
+        notes.append(f"the mesh has {n_components} separate parts; all are analysed together")
+    assert len(vertex_map) == n_input
+    return CleanMesh(V=V, F=F, vertex_map=vertex_map, n_components=int(n_components), notes=notes)
+
+
+def mesh_scale(V, F=None):
+    """Length scales of a mesh: (bounding-box diagonal, mean edge length or None)."""
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    edge = None if F is None else float(igl.avg_edge_length(V, F))
+    return diag, edge
