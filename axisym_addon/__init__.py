@@ -1,9 +1,24 @@
-"""The Blender layer of AxiSym: operators and panels that call `core`."""
+"""The Blender layer of AxiSym: operators and panels that call `core`.
+
+The bpy modules are imported in `register()` only, so that the numpy-only
+`helpers` module can be imported (and tested) without Blender.
+"""
+
+_registered = []
 
 
 def register():
-    pass
+    import bpy
+
+    from . import operators, panel
+
+    for cls in (*operators.classes, *panel.classes):
+        bpy.utils.register_class(cls)
+        _registered.append(cls)
 
 
 def unregister():
-    pass
+    import bpy
+
+    while _registered:
+        bpy.utils.unregister_class(_registered.pop())

@@ -1,0 +1,414 @@
+"""Operators: detect the axis, recompute the support from the Empty, paint the support.
+
+They only move data between Blender and `core`: every computation is core's.
+Everything is done in world space on the evaluated mesh (object transform and
+modifiers applied); the mesh's own data is never changed, only an attribute,
+a vertex group, custom properties and the axis Empty are added.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+
+import bpy
+import numpy as np
+from bpy.props import EnumProperty, FloatProperty, IntProperty
+from mathutils import Matrix
+
+from ..core.axis import Axis
+from ..core.detect import detect_axis
+from ..core.progress import Cancelled
+from ..core.support import symmetric_support
+from . import helpers
+
+SUPPORT_NAME = "axisym_support"
+
+
+def axis_empty_name(obj):
+    return f"{obj.name}_axis"
+
+
+def mesh_problem(context):
+    """Why no AxiSym operator can run on the active object, or None."""
+    obj = context.active_object
+    if obj is None:
+        return "Select a mesh object first: there is no active object"
+    if obj.type != "MESH":
+        return f"The active object '{obj.name}' is a {obj.type.lower()}, not a mesh"
+    if obj.mode == "EDIT":
+        return "Leave Edit Mode first (Tab): the mesh is being edited"
+    if obj.library is not None or obj.data.library is not None:
+        return f"'{obj.name}' is linked from another file and cannot be annotated"
+    return None
+
+
+def find_axis_empty(obj):
+    """The Empty showing the axis of `obj`, or None; ValueError if the name is taken."""
+    found = bpy.data.objects.get(axis_empty_name(obj))
+    if found is not None and found.type != "EMPTY":
+        raise ValueError(
+            f"an object named '{found.name}' exists and is not an Empty: rename it first"
+        )
+    return found
+
+
+def evaluated_world_mesh(context, obj):
+    """World-space V (n, 3) and triangles F (m, 3) of `obj` with its modifiers applied."""
+    obj_eval = obj.evaluated_get(context.evaluated_depsgraph_get())
+    mesh = obj_eval.to_mesh()
+    try:
+        V = np.empty(3 * len(mesh.vertices), dtype=np.float64)
+        mesh.vertices.foreach_get("co", V)
+        mesh.calc_loop_triangles()
+        F = np.empty(3 * len(mesh.loop_triangles), dtype=np.int64)
+        mesh.loop_triangles.foreach_get("vertices", F)
+        matrix = np.array(obj_eval.matrix_world)
+    finally:
+        obj_eval.to_mesh_clear()
+    return helpers.to_world(V.reshape(-1, 3), matrix), F.reshape(-1, 3)
+
+
+def own_world_vertices(obj):
+    """World positions (n, 3) of the object's own vertices, undeformed by modifiers."""
+    V = np.empty(3 * len(obj.data.vertices), dtype=np.float64)
+    obj.data.vertices.foreach_get("co", V)
+    return helpers.to_world(V.reshape(-1, 3), np.array(obj.matrix_world))
+
+
+def support_vertices(context, obj, evaluated=None):
+    """World positions, one per vertex of `obj`, at which the support is measured.
+
+    The evaluated positions when the modifiers keep the vertices (a deform);
+    otherwise the object's own vertices, since the support is stored on them.
+    """
+    V = evaluated if evaluated is not None else evaluated_world_mesh(context, obj)[0]
+    return V if len(V) == len(obj.data.vertices) else own_world_vertices(obj)
+
+
+def write_support(obj, values, threshold):
+    """Store support `values` (n,) as a heat-map colour attribute and a vertex group."""
+    mesh = obj.data
+    attr = mesh.attributes.get(SUPPORT_NAME)
+    if attr is not None and (attr.domain != "POINT" or attr.data_type != "FLOAT_COLOR"):
+        mesh.attributes.remove(attr)
+        attr = None
+    if attr is None:
+        attr = mesh.color_attributes.new(SUPPORT_NAME, "FLOAT_COLOR", "POINT")
+    attr.data.foreach_set("color", helpers.heat_colors(values).ravel())
+    mesh.color_attributes.active_color = attr
+    mesh.update()
+
+    group = obj.vertex_groups.get(SUPPORT_NAME) or obj.vertex_groups.new(name=SUPPORT_NAME)
+    for weight, indices in helpers.weight_levels(values):
+        group.add(indices.tolist(), weight, "REPLACE")
+    obj.vertex_groups.active_index = group.index
+    obj["axisym_support_threshold"] = float(threshold)
+
+
+def place_axis_empty(context, obj, axis, V):
+    """Create or move the single-arrow Empty whose local +Z is `axis`, near `V` (n, 3)."""
+    empty = find_axis_empty(obj)
+    if empty is None:
+        empty = bpy.data.objects.new(axis_empty_name(obj), None)
+    if not empty.users_collection:
+        collections = obj.users_collection or (context.scene.collection,)
+        collections[0].objects.link(empty)
+    empty.parent = None
+    empty.empty_display_type = "SINGLE_ARROW"
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    empty.empty_display_size = 0.75 * diag
+    anchor = helpers.anchor_on_axis(axis.direction, axis.point, V)
+    empty.matrix_world = Matrix(helpers.axis_matrix(axis.direction, anchor).tolist())
+    return empty
+
+
+def store_axis(obj, direction, point):
+    obj["axisym_direction"] = [float(x) for x in direction]
+    obj["axisym_point"] = [float(x) for x in point]
+
+
+def describe(direction, point):
+    d = ", ".join(f"{x:.3f}" for x in direction)
+    p = ", ".join(f"{x:.3g}" for x in point)
+    return f"direction ({d}), point ({p})"
+
+
+def set_solid_attribute_colour(context):
+    """Show colour attributes in the current Solid view (interactive use only)."""
+    space = context.space_data
+    if space is not None and space.type == "VIEW_3D" and space.shading.type == "SOLID":
+        space.shading.color_type = "VERTEX"
+
+
+class AXISYM_OT_detect_axis(bpy.types.Operator):
+    """Find the axis of revolution of the active mesh and the region that shares it"""
+
+    bl_idname = "axisym.detect_axis"
+    bl_label = "Detect axis"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender reads a plain set)
+
+    method: EnumProperty(
+        name="Method",
+        items=[
+            ("DEFAULT", "Default", "AxiSym's method: the paper's, refined on the support"),
+            ("PAPER", "Paper", "Exactly the published method (slower)"),
+        ],
+        default="DEFAULT",
+    )
+    descriptor: EnumProperty(
+        name="Descriptor",
+        description="Surface function used to match points around the axis",
+        items=[
+            ("DEFAULT", "Default", "The descriptor that matched best in the benchmark"),
+            ("IKS", "IKS", "Intrinsic kernel signature: heat diffusion in local domains"),
+            ("HKS", "HKS", "Heat kernel signature"),
+            ("WKS", "WKS", "Wave kernel signature"),
+            ("CURVATURE", "Curvature", "Principal curvatures at several scales"),
+        ],
+        default="DEFAULT",
+    )
+    n_samples: IntProperty(
+        name="Samples", description="Farthest-point samples, one circle each",
+        default=500, min=10, soft_max=5000,
+    )
+    k_neighbours: IntProperty(
+        name="Neighbours (k)", description="Most similar points searched per sample",
+        default=200, min=3, soft_max=1000,
+    )
+    ransac_iterations: IntProperty(
+        name="RANSAC circles", description="Random circles tried per sample",
+        default=500, min=1, soft_max=5000,
+    )
+    ransac_threshold: FloatProperty(
+        name="RANSAC threshold", description="Inlier distance, fraction of the diagonal",
+        default=0.005, min=1e-5, max=0.2, precision=4, step=0.01,
+    )
+    orientation_alpha: FloatProperty(
+        name="Orientation alpha", description="Largest spread of an orientation cluster",
+        default=0.005, min=0.0, max=1.0, precision=4, step=0.01,
+    )
+    orientation_beta: FloatProperty(
+        name="Orientation beta", description="Smallest distance between orientation clusters",
+        default=0.01, min=0.0, max=1.0, precision=4, step=0.01,
+    )
+    orientation_min_size: IntProperty(
+        name="Orientation K", description="Fewest circles in an orientation cluster",
+        default=10, min=1,
+    )
+    axis_alpha: FloatProperty(
+        name="Axis alpha", description="Largest spread of an axis cluster",
+        default=0.2, min=0.0, precision=3, step=1,
+    )
+    axis_beta: FloatProperty(
+        name="Axis beta", description="Smallest distance between axis clusters",
+        default=0.4, min=0.0, precision=3, step=1,
+    )
+    axis_min_size: IntProperty(
+        name="Axis K", description="Fewest circles in an axis cluster", default=5, min=1,
+    )
+    support_band: FloatProperty(
+        name="Support band", description="Support distance to a circle, fraction of the diagonal",
+        default=0.01, min=1e-4, max=0.2, precision=4, step=0.01,
+    )
+    seed: IntProperty(name="Seed", description="Random seed: same seed, same axis", default=0,
+                      min=0)
+
+    @classmethod
+    def poll(cls, context):
+        problem = mesh_problem(context)
+        if problem:
+            cls.poll_message_set(problem)
+        return problem is None
+
+    def _prepare(self, context):
+        """(object, evaluated world V, F) or None after reporting why not."""
+        obj = context.active_object
+        try:
+            find_axis_empty(obj)
+        except ValueError as err:
+            self.report({"ERROR"}, str(err).capitalize())
+            return None
+        V, F = evaluated_world_mesh(context, obj)
+        if len(V) == 0:
+            self.report({"ERROR"}, f"'{obj.name}' has no vertices: nothing to analyse")
+            return None
+        return obj, V, F
+
+    def execute(self, context):
+        prepared = self._prepare(context)
+        if prepared is None:
+            return {"CANCELLED"}
+        obj, V, F = prepared
+        start = time.perf_counter()
+        try:
+            result = detect_axis(V, F, **helpers.detect_parameters(self))
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot analyse '{obj.name}': {err}")
+            return {"CANCELLED"}
+        return self._finish(context, obj, V, result, time.perf_counter() - start)
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        prepared = self._prepare(context)
+        if prepared is None:
+            return {"CANCELLED"}
+        obj, V, F = prepared
+        self._object_name = obj.name
+        self._V = V
+        self._start = time.perf_counter()
+        self._job = helpers.BackgroundJob(
+            detect_axis, V, F, cancel_error=Cancelled, **helpers.detect_parameters(self)
+        ).start()
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0, 100)
+        context.window.cursor_modal_set("WAIT")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self._job.cancel()
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"} if event.type != "ESC" else {"RUNNING_MODAL"}
+        if not self._job.done:
+            context.window_manager.progress_update(int(100 * self._job.fraction))
+            note = "cancelling..." if self._job.cancelled else "Esc to cancel"
+            context.workspace.status_text_set(
+                f"AxiSym: {self._job.message} ({100 * self._job.fraction:.0f} %), {note}"
+            )
+            return {"RUNNING_MODAL"}
+        self._stop_feedback(context)
+        try:
+            result = self._job.outcome()
+        except Cancelled:
+            self.report({"INFO"}, "Axis detection cancelled: nothing was changed")
+            return {"CANCELLED"}
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot analyse '{self._object_name}': {err}")
+            return {"CANCELLED"}
+        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
+            traceback.print_exception(err)
+            self.report({"ERROR"}, f"Axis detection failed unexpectedly: {err!r}")
+            return {"CANCELLED"}
+        obj = bpy.data.objects.get(self._object_name)
+        if obj is None or obj.type != "MESH":
+            self.report({"ERROR"}, f"'{self._object_name}' was removed during the detection")
+            return {"CANCELLED"}
+        status = self._finish(context, obj, self._V, result, time.perf_counter() - self._start)
+        if status == {"FINISHED"}:
+            set_solid_attribute_colour(context)
+        return status
+
+    def _stop_feedback(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+        context.window.cursor_modal_restore()
+
+    def _finish(self, context, obj, V, result, seconds):
+        """Write what core found onto `obj`; V (n, 3) is the world mesh it analysed."""
+        if result.axis is None:
+            self.report(
+                {"WARNING"},
+                f"No axis of revolution found on '{obj.name}': {result.reason}. "
+                "Nothing was added.",
+            )
+            return {"CANCELLED"}
+        axis = result.axis
+        values, threshold = result.support, result.support_threshold
+        if len(V) != len(obj.data.vertices):
+            # Modifiers changed the vertex count: measure the support on the object's own
+            # vertices, where it is stored.
+            support = symmetric_support(own_world_vertices(obj), axis, lam=self.support_band)
+            values, threshold = support.values, support.threshold
+        write_support(obj, values, threshold)
+        empty = place_axis_empty(context, obj, axis, V)
+        store_axis(obj, axis.direction, axis.point)
+        obj["axisym_confidence"] = float(result.confidence)
+        share = float(np.mean(np.asarray(values) >= threshold))
+        self.report(
+            {"INFO"},
+            f"Axis of '{obj.name}': {describe(axis.direction, axis.point)}, "
+            f"confidence {result.confidence:.2f}, support {100 * share:.0f} % of vertices, "
+            f"{seconds:.1f} s. Shown by '{empty.name}'.",
+        )
+        return {"FINISHED"}
+
+
+class AXISYM_OT_update_support(bpy.types.Operator):
+    """Recompute the symmetric support from the axis Empty (after moving or rotating it)"""
+
+    bl_idname = "axisym.update_support"
+    bl_label = "Recompute support"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender reads a plain set)
+
+    support_band: FloatProperty(
+        name="Support band", description="Support distance to a circle, fraction of the diagonal",
+        default=0.01, min=1e-4, max=0.2, precision=4, step=0.01,
+    )
+
+    @classmethod
+    def poll(cls, context):
+        problem = mesh_problem(context)
+        if problem is None:
+            obj = context.active_object
+            found = bpy.data.objects.get(axis_empty_name(obj))
+            if found is None or found.type != "EMPTY":
+                problem = f"Detect the axis first: there is no Empty '{axis_empty_name(obj)}'"
+        if problem:
+            cls.poll_message_set(problem)
+        return problem is None
+
+    def execute(self, context):
+        obj = context.active_object
+        try:
+            direction, point = helpers.axis_from_matrix(np.array(find_axis_empty(obj).matrix_world))
+            V = support_vertices(context, obj)
+            support = symmetric_support(V, Axis(direction, point), lam=self.support_band)
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot recompute the support of '{obj.name}': {err}")
+            return {"CANCELLED"}
+        write_support(obj, support.values, support.threshold)
+        store_axis(obj, direction, point)
+        self.report(
+            {"INFO"},
+            f"Support of '{obj.name}' for {describe(direction, point)}: "
+            f"{100 * float(np.mean(support.mask)):.0f} % of vertices",
+        )
+        return {"FINISHED"}
+
+
+class AXISYM_OT_paint_support(bpy.types.Operator):
+    """Paint the support in Weight Paint: weight 1 adds a region, weight 0 removes it"""
+
+    bl_idname = "axisym.paint_support"
+    bl_label = "Paint support"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender reads a plain set)
+
+    @classmethod
+    def poll(cls, context):
+        problem = mesh_problem(context)
+        if problem is None and SUPPORT_NAME not in context.active_object.vertex_groups:
+            problem = "Detect the axis first: there is no 'axisym_support' vertex group"
+        if problem:
+            cls.poll_message_set(problem)
+        return problem is None
+
+    def execute(self, context):
+        obj = context.active_object
+        obj.vertex_groups.active_index = obj.vertex_groups[SUPPORT_NAME].index
+        if obj.mode != "WEIGHT_PAINT":
+            bpy.ops.object.mode_set(mode="WEIGHT_PAINT")
+        self.report(
+            {"INFO"},
+            "Painting 'axisym_support': weight 1 marks symmetric regions, 0 excludes them "
+            f"(threshold {obj.get('axisym_support_threshold', 0.5):.2f})",
+        )
+        return {"FINISHED"}
+
+
+classes = (AXISYM_OT_detect_axis, AXISYM_OT_update_support, AXISYM_OT_paint_support)

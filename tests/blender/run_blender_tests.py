@@ -1,0 +1,433 @@
+"""Tests of the AxiSym extension inside the real Blender, headless.
+
+Run with Blender as a Python module (the test set-up installs it):
+    python tests/blender/run_blender_tests.py [--zip PATH]
+or with a Blender binary (4.2 to 4.5):
+    blender -b --factory-startup --python-exit-code 1 \
+        --python tests/blender/run_blender_tests.py -- [--zip PATH]
+
+Without --zip, the module run builds the extension first; a Blender binary
+takes the zip for this platform from dist/ (build it with
+scripts/build_extension.py). The script re-runs itself in a fresh Blender with
+a temporary user-resources folder, so the user's own preferences and
+extensions are never touched, installs the zip with Blender's extension
+installer, enables it and runs the checks below. Exit status 0 means every
+check passed. The add-on is always disabled again before exit: a bpy process
+that exits with classes still registered hangs.
+"""
+
+import argparse
+import atexit
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import traceback
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+CHILD_FLAG = "AXISYM_BLENDER_TEST_RESOURCES"
+MODULE = "bl_ext.user_default.axisym"
+IN_BLENDER_BINARY = "bpy" in sys.modules  # a Blender binary preloads bpy; the module does not
+
+
+def script_args():
+    argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
+    parser = argparse.ArgumentParser(description="AxiSym tests in real Blender")
+    parser.add_argument("--zip", type=Path, help="extension zip to install (default: build one)")
+    parser.add_argument("--seed", type=int, default=7, help="seed of the pot and its pose")
+    return parser.parse_args(argv)
+
+
+def platform_suffix():
+    machine = platform.machine().lower()
+    arch = "arm64" if machine in ("arm64", "aarch64") else "x64"
+    system = {"darwin": "macos", "win32": "windows"}.get(sys.platform, "linux")
+    return f"{system}_{arch}"
+
+
+def find_zip(args, workdir):
+    """The extension zip to test: given, built now (module run) or taken from dist/."""
+    if args.zip is not None:
+        return args.zip.resolve()
+    if not IN_BLENDER_BINARY:
+        out = workdir / "dist"
+        subprocess.run([sys.executable, str(ROOT / "scripts" / "build_extension.py"),
+                        "--output-dir", str(out)], check=True, stdout=subprocess.DEVNULL)
+    else:
+        out = ROOT / "dist"
+    found = sorted(out.glob(f"axisym-*-{platform_suffix()}.zip"))
+    if not found:
+        raise SystemExit(f"no extension zip for {platform_suffix()} in {out}: "
+                         "run scripts/build_extension.py first")
+    return found[-1]
+
+
+def relaunch(args):
+    """Run this script again in a fresh Blender with temporary user resources."""
+    workdir = Path(tempfile.mkdtemp(prefix="axisym-blender-test-"))
+    try:
+        zip_path = find_zip(args, workdir)
+        resources = workdir / "user-resources"
+        resources.mkdir()
+        env = dict(os.environ, BLENDER_USER_RESOURCES=str(resources),
+                   **{CHILD_FLAG: str(resources)})
+        rest = ["--zip", str(zip_path), "--seed", str(args.seed)]
+        if IN_BLENDER_BINARY:
+            import bpy
+
+            cmd = [bpy.app.binary_path, "-b", "--factory-startup", "--python-exit-code", "1",
+                   "--python", __file__, "--", *rest]
+        else:
+            cmd = [sys.executable, __file__, *rest]
+        return subprocess.run(cmd, env=env).returncode
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+
+
+# ---------------------------------------------------------------- the checks
+# Everything below runs in the child process, inside Blender.
+
+
+def check(condition, message):
+    if not condition:
+        raise AssertionError(message)
+
+
+class Session:
+    """The installed extension and a test pot, shared by the checks."""
+
+    def __init__(self, args):
+        import bpy
+
+        self.bpy = bpy
+        self.args = args
+        self.resources = Path(os.environ[CHILD_FLAG])
+        self.enabled = False
+
+    def install(self):
+        bpy = self.bpy
+        result = bpy.ops.extensions.package_install_files(
+            filepath=str(self.args.zip), repo="user_default", enable_on_install=True
+        )
+        check(result == {"FINISHED"}, f"installing {self.args.zip.name} returned {result}")
+        if MODULE not in bpy.context.preferences.addons:
+            bpy.ops.preferences.addon_enable(module=MODULE)
+        self.enabled = True
+        atexit.register(self.disable)
+        bpy.ops.wm.read_homefile(use_empty=True)
+
+    def disable(self):
+        if self.enabled:
+            self.enabled = False
+            self.bpy.ops.preferences.addon_disable(module=MODULE)
+
+    def new_scene(self):
+        self.bpy.ops.wm.read_homefile(use_empty=True)
+
+    def add_mesh(self, name, V, F, matrix=None):
+        bpy = self.bpy
+        from mathutils import Matrix
+
+        mesh = bpy.data.meshes.new(name)
+        mesh.from_pydata([tuple(v) for v in V], [], [tuple(f) for f in F])
+        mesh.validate()
+        obj = bpy.data.objects.new(name, mesh)
+        bpy.context.scene.collection.objects.link(obj)
+        if matrix is not None:
+            obj.matrix_world = Matrix(matrix.tolist())
+        self.make_active(obj)
+        return obj
+
+    def make_active(self, obj):
+        view_layer = self.bpy.context.view_layer
+        for other in view_layer.objects:
+            other.select_set(False)
+        if obj is not None:
+            obj.select_set(True)
+        view_layer.objects.active = obj
+        view_layer.update()
+
+
+def make_test_pot(seed):
+    """(V, F, handle mask, axis) of a broken pot with a handle, axis in its own frame."""
+    try:
+        from core.synthetic import cut_pot, make_pot
+    except ImportError:  # the shared generator is not available: a simpler pot
+        from simple_pot import broken_pot_with_handle
+
+        return broken_pot_with_handle(seed)
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    pot = cut_pot(make_pot("vase", rng=rng, n_vertices=6000, handles=1), keep=0.6, rng=rng)
+    return pot.V, pot.F, pot.handle, pot.axis
+
+
+def world_pose(seed):
+    """A random object transform: rotation, uniform scale and translation."""
+    from simple_pot import random_world_matrix
+
+    return random_world_matrix(seed + 1)
+
+
+def vertex_coordinates(obj):
+    import numpy as np
+
+    co = np.empty(3 * len(obj.data.vertices))
+    obj.data.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+def support_weights(obj):
+    """Weights of every vertex in the 'axisym_support' group (NaN where not in it)."""
+    import numpy as np
+
+    group = obj.vertex_groups["axisym_support"].index
+    weights = np.full(len(obj.data.vertices), np.nan)
+    for v in obj.data.vertices:
+        for g in v.groups:
+            if g.group == group:
+                weights[v.index] = g.weight
+    return weights
+
+
+def support_colours(obj):
+    import numpy as np
+
+    attr = obj.data.attributes["axisym_support"]
+    colours = np.empty(4 * len(attr.data), dtype=np.float32)
+    attr.data.foreach_get("color", colours)
+    return colours.reshape(-1, 4)
+
+
+def scene_state(bpy):
+    """What an operator could add: objects, and per mesh its attributes and groups."""
+    objects = sorted(o.name for o in bpy.data.objects)
+    meshes = {o.name: (sorted(a.name for a in o.data.attributes), sorted(g.name for g in
+              o.vertex_groups), sorted(o.keys())) for o in bpy.data.objects if o.type == "MESH"}
+    return objects, meshes
+
+
+def expect_error(session, words):
+    """detect_axis must raise RuntimeError mentioning `words` and change nothing."""
+    bpy = session.bpy
+    before = scene_state(bpy)
+    try:
+        bpy.ops.axisym.detect_axis()
+    except RuntimeError as err:
+        message = str(err)
+    else:
+        raise AssertionError("detect_axis ran without an error")
+    check(words.lower() in message.lower(), f"the error does not mention {words!r}: {message}")
+    check(scene_state(bpy) == before, "a failed detect_axis changed the scene")
+    return message
+
+
+def test_installed(session):
+    bpy = session.bpy
+    check(MODULE in bpy.context.preferences.addons, "the add-on is not enabled")
+    check(hasattr(bpy.ops.axisym, "detect_axis"), "the operators are not registered")
+    module = sys.modules[MODULE]
+    check(Path(module.__file__).resolve().is_relative_to(session.resources.resolve()),
+          f"the add-on was imported from {module.__file__}, not from the installed zip")
+    site = list(session.resources.glob("extensions/.local/lib/python*/site-packages"))
+    check(site, "Blender did not extract the bundled wheels")
+    for package in ("scipy", "igl"):
+        check((site[0] / package).is_dir(), f"the bundled {package} wheel was not extracted")
+    check(not (site[0] / "numpy").exists(), "numpy was bundled")
+    check(hasattr(bpy.types, "AXISYM_PT_axis"), "the panel is not registered")
+    check(bpy.types.AXISYM_PT_axis.bl_category == "AxiSym", "the panel is not in the AxiSym tab")
+
+
+def test_detect_and_update(session):
+    import numpy as np
+
+    from core.axis import Axis
+
+    bpy = session.bpy
+    session.new_scene()
+    V, F, handle, axis = make_test_pot(session.args.seed)
+    A = world_pose(session.args.seed)
+    obj = session.add_mesh("pot", V, F, A)
+    local_before = vertex_coordinates(obj)
+    truth = axis.transformed(A)
+    W = V @ A[:3, :3].T + A[:3, 3]
+    diag = float(np.linalg.norm(W.max(axis=0) - W.min(axis=0)))
+
+    result = bpy.ops.axisym.detect_axis()
+    check(result == {"FINISHED"}, f"detect_axis returned {result}")
+    empty = bpy.data.objects.get("pot_axis")
+    check(empty is not None and empty.type == "EMPTY", "no Empty 'pot_axis' was created")
+    check(empty.empty_display_type == "SINGLE_ARROW", "the Empty is not a single arrow")
+    M = np.array(empty.matrix_world)
+    found = Axis(M[:3, 2], M[:3, 3])
+    angle = found.angle_to(truth)
+    offset = float(truth.distance_to_points(M[:3, 3][None])[0]) / diag
+    print(f"    axis error {angle:.3f} deg, Empty {100 * offset:.3f} % of the diagonal off")
+    check(angle <= 2.0, f"the Empty's direction is {angle:.2f} deg from the true axis")
+    check(offset <= 0.01, f"the Empty is {100 * offset:.2f} % of the diagonal off the axis")
+    check(np.linalg.norm(M[:3, 3] - W.mean(axis=0)) <= diag, "the Empty is far from the pot")
+    check(np.allclose(obj["axisym_direction"], found.direction, atol=1e-5) or
+          np.allclose(obj["axisym_direction"], -found.direction, atol=1e-5),
+          "axisym_direction differs from the Empty's +Z")
+    check(Axis(obj["axisym_direction"], obj["axisym_point"]).angle_to(found) < 1e-3 and
+          found.distance_to_points(np.array(obj["axisym_point"])[None])[0] < 1e-5 * diag,
+          "axisym_point is not on the Empty's axis")
+    check(0.0 <= obj["axisym_confidence"] <= 1.0, "axisym_confidence is not in [0, 1]")
+
+    attr = obj.data.attributes.get("axisym_support")
+    check(attr is not None, "no attribute 'axisym_support'")
+    check((attr.domain, attr.data_type) == ("POINT", "FLOAT_COLOR"),
+          f"the attribute is {attr.domain} {attr.data_type}, not POINT FLOAT_COLOR")
+    check(len(attr.data) == len(V), "the attribute does not hold one value per vertex")
+    check(obj.data.color_attributes.active_color.name == "axisym_support",
+          "the support is not the active colour attribute")
+    weights = support_weights(obj)
+    check(not np.isnan(weights).any(), "some vertices are missing from the group")
+    threshold = obj["axisym_support_threshold"]
+    from axisym_addon.helpers import heat_colors
+
+    check(np.allclose(support_colours(obj), heat_colors(weights), atol=0.02),
+          "the colours are not the heat map of the weights")
+    on_handle, on_body = weights[handle], weights[~handle]
+    low = float(np.mean(on_handle < threshold))
+    print(f"    support: handle mean {on_handle.mean():.2f} ({100 * low:.0f} % below "
+          f"{threshold:.2f}), body mean {on_body.mean():.2f}")
+    check(low >= 0.8, f"only {100 * low:.0f} % of the handle is below the support threshold")
+    check(on_handle.mean() < 0.5 * on_body.mean(), "the handle's support is not low")
+    check(np.array_equal(vertex_coordinates(obj), local_before), "the vertices were modified")
+
+    # The user tilts and shifts the axis: the support must follow the Empty.
+    from mathutils import Matrix
+
+    tilt = Matrix.Rotation(math.radians(15.0), 4, "X")
+    shift = Matrix.Translation(empty.matrix_world.col[0].xyz.normalized() * 0.05 * diag)
+    empty.matrix_world = shift @ empty.matrix_world @ tilt
+    bpy.context.view_layer.update()
+    result = bpy.ops.axisym.update_support()
+    check(result == {"FINISHED"}, f"update_support returned {result}")
+    moved = support_weights(obj)
+    change = float(np.mean(np.abs(moved - weights)))
+    print(f"    support changed by {change:.3f} on average after moving the Empty")
+    check(change > 0.05, "moving the Empty hardly changed the support")
+    d = np.array(empty.matrix_world.col[2].xyz.normalized())
+    check(abs(float(np.dot(obj["axisym_direction"], d))) > 1 - 1e-6,
+          "axisym_direction does not follow the moved Empty")
+    check(np.array_equal(vertex_coordinates(obj), local_before), "the vertices were modified")
+
+    # Detecting again reuses the Empty and the layers instead of adding new ones.
+    bpy.ops.axisym.detect_axis()
+    check(sum(o.name.startswith("pot_axis") for o in bpy.data.objects) == 1,
+          "detecting again added a second Empty")
+    check(list(obj.vertex_groups.keys()) == ["axisym_support"], "a second group was added")
+
+    result = bpy.ops.axisym.paint_support()
+    check(result == {"FINISHED"} and obj.mode == "WEIGHT_PAINT",
+          "paint_support did not enter Weight Paint")
+    check(obj.vertex_groups.active.name == "axisym_support", "the support group is not active")
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def test_modifiers_and_undo(session):
+    """Evaluated (deformed) mesh, and what undo can be checked in background mode."""
+    import numpy as np
+
+    from core.axis import Axis
+
+    bpy = session.bpy
+    session.new_scene()
+    V, F, _, axis = make_test_pot(session.args.seed + 1)
+    obj = session.add_mesh("moved", V, F)
+    # A deform modifier moving the whole pot: the axis must come from the evaluated mesh.
+    lift = obj.modifiers.new("lift", "DISPLACE")
+    lift.direction, lift.mid_level, lift.strength = "X", 0.0, 2.0  # no texture: +2 along X
+    before = scene_state(bpy)
+    check(bpy.ops.axisym.detect_axis() == {"FINISHED"}, "detect_axis failed")
+    M = np.array(bpy.data.objects["moved_axis"].matrix_world)
+    truth = Axis(axis.direction, axis.point + np.array([2.0, 0.0, 0.0]))
+    offset = float(truth.distance_to_points(M[:3, 3][None])[0])
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    check(offset <= 0.01 * diag, f"modifiers ignored: the axis is {offset:.3f} off")
+    for op in (bpy.types.AXISYM_OT_detect_axis, bpy.types.AXISYM_OT_update_support,
+               bpy.types.AXISYM_OT_paint_support):
+        check({"REGISTER", "UNDO"} <= set(op.bl_options), f"{op.bl_idname} does not push undo")
+    if bpy.ops.ed.undo.poll():
+        bpy.ops.ed.undo()
+        check(scene_state(bpy) == before, "undo did not remove what detect_axis added")
+    else:
+        print("    note: Blender keeps no undo stack in background mode; checked the "
+              "operators' UNDO flags only")
+
+
+def test_bad_input(session):
+    import numpy as np
+
+    bpy = session.bpy
+    session.new_scene()
+    session.make_active(None)
+    expect_error(session, "no active object")
+
+    empty = bpy.data.objects.new("marker", None)
+    bpy.context.scene.collection.objects.link(empty)
+    session.make_active(empty)
+    expect_error(session, "not a mesh")
+
+    session.add_mesh("nothing", np.zeros((0, 3)), [])
+    expect_error(session, "no vertices")
+
+    rng = np.random.default_rng(3)
+    session.add_mesh("cloud", rng.normal(size=(500, 3)), [])
+    expect_error(session, "no faces")
+
+    obj = session.add_mesh("tiny", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)])
+    expect_error(session, "too small")
+    check(not bpy.ops.axisym.update_support.poll(), "update_support runs without an axis")
+    check(not bpy.ops.axisym.paint_support.poll(), "paint_support runs without a support")
+    bpy.ops.object.mode_set(mode="EDIT")
+    expect_error(session, "edit mode")
+    bpy.ops.object.mode_set(mode="OBJECT")
+    check(obj.mode == "OBJECT", "could not leave Edit Mode")
+
+
+TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo, test_bad_input]
+
+
+def run_checks(args):
+    sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "blender")]
+    session = Session(args)
+    failures = 0
+    try:
+        session.install()
+        for test in TESTS:
+            try:
+                test(session)
+            except Exception:
+                failures += 1
+                print(f"FAIL {test.__name__}")
+                traceback.print_exc()
+            else:
+                print(f"ok   {test.__name__}")
+    except Exception:
+        failures += 1
+        traceback.print_exc()
+    finally:
+        session.disable()
+    print(f"{len(TESTS)} checks, {failures} failed")
+    return 1 if failures else 0
+
+
+def main():
+    args = script_args()
+    if CHILD_FLAG not in os.environ:
+        return relaunch(args)
+    return run_checks(args)
+
+
+if __name__ == "__main__":
+    status = main()
+    sys.stdout.flush()
+    sys.exit(status)
