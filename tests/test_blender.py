@@ -6,6 +6,8 @@ hanging Blender cannot block the suite.
 """
 
 import importlib.util
+import os
+import signal
 import subprocess
 import sys
 import zipfile
@@ -59,8 +61,16 @@ def test_zip_holds_its_platforms_wheels_and_no_development_files(built_zips, suf
 def test_extension_in_real_blender(built_zips):
     script = ROOT / "tests" / "blender" / "run_blender_tests.py"
     zip_path = built_zips[run_blender_tests.platform_suffix()]
-    run = subprocess.run([sys.executable, str(script), "--zip", str(zip_path)],
-                         capture_output=True, text=True, timeout=300)
-    print(run.stdout[-5000:], run.stderr[-5000:])
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    assert f"{len(run_blender_tests.TESTS)} checks, 0 failed" in run.stdout
+    # A session of its own, so that a timeout also ends the Blender the script starts.
+    run = subprocess.Popen([sys.executable, str(script), "--zip", str(zip_path)],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           start_new_session=True)
+    try:
+        output, _ = run.communicate(timeout=300)
+    except subprocess.TimeoutExpired:
+        os.killpg(run.pid, signal.SIGKILL)
+        output, _ = run.communicate()
+        pytest.fail("Blender did not finish within 300 s:\n" + output[-3000:])
+    print(output[-5000:])
+    assert run.returncode == 0, output[-5000:]
+    assert f"{len(run_blender_tests.TESTS)} checks, 0 failed" in output
