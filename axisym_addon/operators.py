@@ -241,11 +241,16 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
             return {"CANCELLED"}
         obj, V, F = prepared
         start = time.perf_counter()
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
         try:
-            result = detect_axis(V, F, **helpers.detect_parameters(self))
+            result = detect_axis(V, F, progress=lambda f, _: wm.progress_update(int(100 * f)),
+                                 **helpers.detect_parameters(self))
         except ValueError as err:
             self.report({"ERROR"}, f"Cannot analyse '{obj.name}': {err}")
             return {"CANCELLED"}
+        finally:
+            wm.progress_end()
         return self._finish(context, obj, V, result, time.perf_counter() - start)
 
     def invoke(self, context, event):
@@ -301,6 +306,11 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
         if status == {"FINISHED"}:
             set_solid_attribute_colour(context)
         return status
+
+    def cancel(self, context):
+        """Blender ends the modal run (a file is loaded, Blender quits): stop the worker."""
+        self._job.cancel()
+        self._stop_feedback(context)
 
     def _stop_feedback(self, context):
         wm = context.window_manager

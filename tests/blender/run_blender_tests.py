@@ -346,7 +346,8 @@ def test_modifiers_and_undo(session):
     lift = obj.modifiers.new("lift", "DISPLACE")
     lift.direction, lift.mid_level, lift.strength = "X", 0.0, 2.0  # no texture: +2 along X
     before = scene_state(bpy)
-    check(bpy.ops.axisym.detect_axis() == {"FINISHED"}, "detect_axis failed")
+    # As the panel's button calls it: in background mode invoke runs synchronously.
+    check(bpy.ops.axisym.detect_axis("INVOKE_DEFAULT") == {"FINISHED"}, "detect_axis failed")
     M = np.array(bpy.data.objects["moved_axis"].matrix_world)
     truth = Axis(axis.direction, axis.point + np.array([2.0, 0.0, 0.0]))
     offset = float(truth.distance_to_points(M[:3, 3][None])[0])
