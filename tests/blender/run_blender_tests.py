@@ -394,7 +394,37 @@ def test_bad_input(session):
     check(obj.mode == "OBJECT", "could not leave Edit Mode")
 
 
-TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo, test_bad_input]
+def test_no_axis_found(session):
+    """When core finds no axis, the operator says so and adds nothing (core stubbed here)."""
+    import types
+
+    import numpy as np
+
+    bpy = session.bpy
+    session.new_scene()
+    V, F, _, _ = make_test_pot(session.args.seed)
+    session.add_mesh("slab", V, F)
+    operators = sys.modules[MODULE + ".axisym_addon.operators"]
+
+    def finds_nothing(V, F, **_):
+        n = len(V)
+        return types.SimpleNamespace(
+            axis=None, reason="no axially symmetric region was found", confidence=0.02,
+            support=np.zeros(n), support_mask=np.zeros(n, bool), support_threshold=0.5)
+
+    real = operators.detect_axis
+    operators.detect_axis = finds_nothing
+    try:
+        before = scene_state(bpy)
+        result = bpy.ops.axisym.detect_axis()
+    finally:
+        operators.detect_axis = real
+    check(result == {"CANCELLED"}, f"detect_axis returned {result} without an axis")
+    check(scene_state(bpy) == before, "detect_axis added something without an axis")
+
+
+TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo, test_no_axis_found,
+         test_bad_input]
 
 
 def run_checks(args):
