@@ -50,6 +50,7 @@ def write_mesh(path, V, F):
     if path.suffix.lower() not in READABLE:
         raise ValueError(f"{path.name}: unsupported format (use one of {', '.join(READABLE)})")
     path.parent.mkdir(parents=True, exist_ok=True)
-    ok = igl.write_triangle_mesh(str(path), np.asarray(V, dtype=float), np.asarray(F, dtype=np.int64))
+    ok = igl.write_triangle_mesh(
+        str(path), np.asarray(V, dtype=float), np.asarray(F, dtype=np.int64))
     if ok is False:
         raise ValueError(f"{path}: could not be written")

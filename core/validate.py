@@ -47,7 +47,7 @@ class CleanMesh:
     def to_input(self, values, fill=0.0):
         """Carry per-vertex `values` (n, ...) on the cleaned mesh back to the input vertices."""
         values = np.asarray(values)
-        out = np.full((len(self.vertex_map),) + values.shape[1:], fill, dtype=values.dtype)
+        out = np.full((len(self.vertex_map), *values.shape[1:]), fill, dtype=values.dtype)
         kept = self.vertex_map >= 0
         out[kept] = values[self.vertex_map[kept]]
         return out
@@ -124,7 +124,7 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
 
     # Merge coincident vertices first: it turns split seams into shared edges
     # and exposes faces that collapse to an edge or a point.
-    SV, SVI, SVJ, SF = igl.remove_duplicate_vertices(V, F, merge_tolerance * diag)
+    SV, _, SVJ, SF = igl.remove_duplicate_vertices(V, F, merge_tolerance * diag)
     SVJ = np.asarray(SVJ).ravel()
     if len(SV) < len(V):
         notes.append(f"merged {len(V) - len(SV)} duplicate vertices")

@@ -1,0 +1,396 @@
+"""Detection of the generator axis of a partial surface of revolution.
+
+The paper's pipeline (sections 3.1-3.2): an intrinsic or local surface
+function f on the mesh; farthest point samples p_i; for each, its k nearest
+vertices in f-space, Q_i, which on an axially symmetric region lie on a
+circle about the axis; a RANSAC circle per Q_i; medoid clustering of the
+circles by orientation, then by axial distance; the largest group's mean
+normal and mean centre give the axis. Section 3.3 then gives the symmetric
+support.
+
+`method="paper"` runs exactly that with the paper's parameters. The default
+method adds, each measured against the paper path in
+`benchmarks/axis_accuracy.py`:
+
+- a least-squares re-fit of each RANSAC circle to its inliers;
+- axial clustering at a tighter spread (the paper's alpha = 0.2 and
+  beta = 0.4 are read as fractions of the diagonal, which lets circles 10 %
+  of the object apart agree);
+- refinement of the axis on its symmetric support by a robust fit of the
+  normal lines, iterated with the support (`core.refine_axis`);
+- a confidence in [0, 1] from how well the axis explains the surface
+  normals; below `min_confidence`, or when the surface is sphere-like or
+  flat, no axis is returned and `reason` says why.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .axis import Axis
+from .descriptors import DEFAULT_DESCRIPTOR, PAPER_DESCRIPTOR, compute_descriptor
+from .fps import farthest_point_sampling
+from .medoid_clustering import medoid_clustering
+from .progress import report, sub_progress
+from .ransac_circle import Circles, ransac_circles
+from .refine_axis import axis_fit, refine_axis, sphere_likeness, vertex_normals
+from .support import SymmetricSupport
+from .validate import CleanMesh, mesh_scale, validate_mesh
+
+PAPER_PARAMETERS = {
+    "descriptor": PAPER_DESCRIPTOR,
+    "samples": 500,
+    "k": 200,
+    "hypotheses": 500,
+    "ransac_threshold": 0.005,
+    "orientation_alpha": 0.005,
+    "orientation_beta": 0.01,
+    "orientation_min_size": 10,
+    "axial_alpha": 0.2,
+    "axial_beta": 0.4,
+    "axial_min_size": 5,
+    "support_lambda": 0.01,
+    "support_measure": "count",
+    "support_threshold": 0.5,
+    "refine_circles": False,
+    "refine_axis": False,
+    "min_confidence": 0.0,
+    "descriptor_options": {"eigenpairs": 300, "proxy_vertices": None},
+}
+
+DEFAULT_PARAMETERS = {
+    **PAPER_PARAMETERS,
+    "descriptor": DEFAULT_DESCRIPTOR,
+    "axial_alpha": 0.02,
+    "axial_beta": 0.04,
+    "support_measure": "coverage",
+    "refine_circles": True,
+    "refine_axis": True,
+    "min_confidence": 0.5,
+    "descriptor_options": {},
+}
+
+METHODS = {"default": DEFAULT_PARAMETERS, "paper": PAPER_PARAMETERS}
+
+# Below this median distance of the normal lines from one common point (a
+# fraction of the diagonal) the surface is a sphere and its axis arbitrary.
+SPHERE_SPREAD = 0.01
+# Share of the surface that must constrain the axis (not flat across it).
+MIN_INFORMATIVE_AREA = 0.15
+# Meridian consistency mapped linearly to confidence 0 and 1: intact and
+# broken pots score 0.9 and more, boxes, slabs and random blobs below 0.45.
+CONSISTENCY_AT_ZERO = 0.45
+CONSISTENCY_AT_ONE = 0.85
+
+
+@dataclass
+class DetectionResult:
+    """What `detect_axis` found, in the input's coordinates and vertex order.
+
+    Attributes
+    ----------
+    axis : Axis or None
+        The generator axis, its point the foot of the bounding-box centre;
+        None when no reliable axis was found.
+    reason : str or None
+        Why `axis` is None.
+    confidence : float
+        In [0, 1]: high for a surface well explained by the axis.
+    support : (n,) float
+        Symmetric support of each input vertex in [0, 1] (zeros without axis).
+    support_mask : (n,) bool
+        `support >= support_threshold`.
+    support_threshold : float
+    support_fraction : float
+        Area share of the mesh in the mask.
+    timings : dict of str to float
+        Seconds per stage.
+    parameters : dict
+        Every parameter used, including the method and seed.
+    notes : list of str
+        What input validation repaired, and other remarks.
+    circles : Circles or None
+        The circles of the winning group (for display and diagnosis).
+    """
+
+    axis: Axis | None
+    reason: str | None
+    confidence: float
+    support: np.ndarray
+    support_mask: np.ndarray
+    support_threshold: float
+    support_fraction: float
+    timings: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    circles: Circles | None = None
+    n_vertices: int = 0
+    n_faces: int = 0
+
+    def to_json(self):
+        """The command line's JSON document (a stable contract)."""
+        return {
+            "axis": None if self.axis is None else self.axis.to_dict(),
+            "reason": self.reason,
+            "confidence": round(float(self.confidence), 4),
+            "support": {
+                "fraction": round(float(self.support_fraction), 4),
+                "threshold": float(self.support_threshold),
+            },
+            "mesh": {"vertices": int(self.n_vertices), "faces": int(self.n_faces)},
+            "timings": {k: round(float(v), 4) for k, v in self.timings.items()},
+            "parameters": self.parameters,
+            "notes": list(self.notes),
+        }
+
+
+def resolve_parameters(method="default", **overrides):
+    """The parameter set of a method, with overrides; unknown names raise ValueError."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (use one of {', '.join(METHODS)})")
+    params = {**METHODS[method], "descriptor_options": dict(METHODS[method]["descriptor_options"])}
+    for name, value in overrides.items():
+        if value is None:
+            continue
+        if name not in params:
+            raise ValueError(f"unknown parameter {name!r}")
+        params[name] = value
+    if params["samples"] < 10 or params["k"] < 3 or params["hypotheses"] < 1:
+        raise ValueError("samples must be >= 10, k >= 3 and hypotheses >= 1")
+    return params
+
+
+class AxisDetector:
+    """Axis detection on one mesh: validate once, then detect and query support.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    """
+
+    def __init__(self, V, F):
+        t0 = time.perf_counter()
+        self.n_input = len(np.asarray(V))
+        self.mesh: CleanMesh = validate_mesh(V, F)
+        self.diag, _ = mesh_scale(self.mesh.V)
+        self.normals = vertex_normals(self.mesh.V, self.mesh.F)
+        self._support = {}
+        self._descriptors = {}
+        self.validate_seconds = time.perf_counter() - t0
+
+    def support(self, axis, *, lam=0.01, measure="coverage", threshold=0.5):
+        """Support of `axis` on the cleaned mesh (`SupportResult`)."""
+        return self._support_helper(lam=lam, measure=measure, threshold=threshold)(axis)
+
+    def _support_helper(self, *, lam, measure, threshold):
+        key = (lam, measure, threshold)
+        if key not in self._support:
+            self._support[key] = SymmetricSupport(
+                self.mesh.V, self.mesh.F, lam=lam, measure=measure, threshold=threshold)
+        return self._support[key]
+
+    def descriptor(self, name, rng, progress, **options):
+        key = (name, tuple(sorted(options.items())))
+        if key not in self._descriptors:
+            self._descriptors[key] = compute_descriptor(
+                self.mesh.V, self.mesh.F, name, rng=rng, progress=progress, **options)
+        return self._descriptors[key]
+
+    def detect(self, *, method="default", rng=None, progress=None, **overrides):
+        """Find the axis; see `detect_axis` for the parameters."""
+        params = resolve_parameters(method, **overrides)
+        seed = rng if isinstance(rng, (int, np.integer)) else None
+        rng = np.random.default_rng(rng)
+        V, F = self.mesh.V, self.mesh.F
+        diag = self.diag
+        timings = {"validate": self.validate_seconds}
+        clock = time.perf_counter()
+
+        def lap(stage):
+            nonlocal clock
+            now = time.perf_counter()
+            timings[stage] = timings.get(stage, 0.0) + now - clock
+            clock = now
+
+        report(progress, 0.0, "computing the surface function")
+        f = self.descriptor(params["descriptor"], rng, sub_progress(progress, 0.0, 0.45),
+                            **params["descriptor_options"])
+        lap("descriptor")
+
+        report(progress, 0.45, "sampling")
+        samples = farthest_point_sampling(V, params["samples"], rng=rng)
+        lap("sampling")
+        k = min(params["k"], len(V))
+        _, neighbours = cKDTree(f).query(f[samples], k=k)
+        lap("neighbours")
+
+        circles = ransac_circles(
+            V, neighbours, params["ransac_threshold"] * diag,
+            hypotheses=params["hypotheses"], max_radius=diag,
+            refine=params["refine_circles"], rng=rng,
+            progress=sub_progress(progress, 0.5, 0.85))
+        lap("circles")
+
+        report(progress, 0.85, "clustering circles")
+        group = cluster_circles(circles, params, diag)
+        lap("clustering")
+
+        parameters = {"method": method, "seed": seed, **params}
+        result = dict(parameters=parameters, timings=timings, notes=list(self.mesh.notes))
+        if group is None:
+            return self._no_axis(
+                "no consistent group of circles: the surface shows no axial symmetry", **result)
+
+        axis = axis_from_circles(group).anchored(self.bbox_centre)
+        support_args = dict(lam=params["support_lambda"], measure=params["support_measure"],
+                            threshold=params["support_threshold"])
+        areas = self._support_helper(**support_args).weights
+        if params["refine_axis"]:
+            report(progress, 0.9, "refining the axis")
+            for _ in range(4):
+                s = self.support(axis, **support_args)
+                new = refine_axis(V, self.normals, axis, s.values * s.mask * areas,
+                                  scale=diag, rng=rng).anchored(self.bbox_centre)
+                settled = (new.angle_to(axis) < 0.01
+                           and new.offset_to(axis, self.bbox_centre) < 1e-4 * diag)
+                axis = new
+                if settled:
+                    break
+            lap("refinement")
+
+        fit = axis_fit(V, self.normals, areas, axis, scale=diag)
+        _, sphere_spread = sphere_likeness(V, self.normals, areas, scale=diag)
+        confidence = confidence_from_consistency(fit.consistency)
+        lap("confidence")
+        reason = None
+        if sphere_spread < SPHERE_SPREAD:
+            confidence = 0.0
+            reason = ("the surface is close to a sphere: every axis through its centre fits "
+                      "as well, so none can be singled out")
+        elif fit.informative < MIN_INFORMATIVE_AREA:
+            confidence = 0.0
+            reason = ("the surface is almost flat across the candidate axis, so the axis "
+                      "position is undetermined")
+        elif confidence < params["min_confidence"]:
+            reason = (f"the best axis explains the surface poorly (confidence {confidence:.2f} "
+                      f"< {params['min_confidence']}): no reliable axial symmetry")
+        if reason is not None:
+            if params["min_confidence"] > 0:
+                return self._no_axis(reason, confidence=confidence, **result)
+            result["notes"].append(f"warning: {reason}")
+
+        s = self.support(axis, **support_args)
+        lap("support")
+        report(progress, 1.0, "done")
+        return DetectionResult(
+            axis=axis, reason=None, confidence=confidence,
+            support=self.mesh.to_input(s.values), support_mask=self.mesh.to_input(s.mask, False),
+            support_threshold=s.threshold, support_fraction=s.fraction,
+            timings=timings, parameters=parameters, notes=result["notes"], circles=group,
+            n_vertices=self.n_input, n_faces=len(F))
+
+    @property
+    def bbox_centre(self):
+        V = self.mesh.V
+        return 0.5 * (V.min(axis=0) + V.max(axis=0))
+
+    def _no_axis(self, reason, *, parameters, timings, notes, confidence=0.0):
+        n = self.n_input
+        return DetectionResult(
+            axis=None, reason=reason, confidence=float(confidence), support=np.zeros(n),
+            support_mask=np.zeros(n, dtype=bool), support_threshold=parameters["support_threshold"],
+            support_fraction=0.0, timings=timings, parameters=parameters, notes=notes,
+            n_vertices=n, n_faces=len(self.mesh.F))
+
+
+def detect_axis(V, F, *, method="default", rng=None, progress=None, **parameters):
+    """Find the generator axis of a (partial) surface of revolution.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertex positions.
+    F : (m, 3) int
+        Triangles.
+    method : {"default", "paper"}
+        "paper" runs the paper's pipeline with its parameters (section 4.1).
+    rng : None, int or numpy.random.Generator
+        Seed: the same seed gives the same answer.
+    progress : callable, optional
+        `progress(fraction, message)`; may raise `core.progress.Cancelled`.
+    **parameters
+        Overrides of the method's parameters (`METHODS[method]`): descriptor,
+        samples, k, hypotheses, ransac_threshold (fraction of the diagonal),
+        orientation_alpha/beta/min_size, axial_alpha/beta (fractions of the
+        diagonal)/min_size, support_lambda, support_measure,
+        support_threshold, refine_circles, refine_axis, min_confidence,
+        descriptor_options.
+
+    Returns
+    -------
+    DetectionResult
+
+    Raises
+    ------
+    ValueError
+        Invalid mesh (see `core.validate.validate_mesh`) or parameters.
+    """
+    return AxisDetector(V, F).detect(method=method, rng=rng, progress=progress, **parameters)
+
+
+def confidence_from_consistency(consistency):
+    """Map the meridian consistency of an axis (see `core.refine_axis.axis_fit`) to [0, 1]."""
+    span = CONSISTENCY_AT_ONE - CONSISTENCY_AT_ZERO
+    return float(np.clip((consistency - CONSISTENCY_AT_ZERO) / span, 0, 1))
+
+
+def cluster_circles(circles: Circles, params, diag):
+    """The paper's two-stage clustering; returns the winning group of circles or None."""
+    good = circles.subset(circles.valid)
+    if len(good.radii) <= params["orientation_min_size"]:
+        return None
+    N = good.normals
+    d_angle = 1 - np.abs(N @ N.T)
+    labels, _ = medoid_clustering(d_angle, params["orientation_alpha"],
+                                  params["orientation_beta"], params["orientation_min_size"])
+    best = None
+    for c in range(labels.max() + 1):
+        members = np.flatnonzero(labels == c)
+        sub = good.subset(members)
+        d_axial = axial_distance(sub.centers, sub.normals) / diag
+        sub_labels, _ = medoid_clustering(d_axial, params["axial_alpha"], params["axial_beta"],
+                                          params["axial_min_size"])
+        if sub_labels.max() < 0:
+            continue
+        winner = sub.subset(sub_labels == 0)
+        if best is None or len(winner.radii) > len(best.radii):
+            best = winner
+    return best
+
+
+def axial_distance(C, N):
+    """The paper's d_E between all pairs of circles (eq. 2), (s, s) in object units.
+
+    Parameters
+    ----------
+    C : (s, 3) float
+        Circle centres.
+    N : (s, 3) float
+        Unit circle normals.
+    """
+    diff = C[:, None, :] - C[None, :, :]
+    return (np.linalg.norm(np.cross(N[:, None, :], diff), axis=2)
+            + np.linalg.norm(np.cross(N[None, :, :], diff), axis=2))
+
+
+def axis_from_circles(group: Circles):
+    """Mean normal (signs aligned) and mean centre of a group of circles."""
+    N = group.normals
+    ref = N[np.argmax(group.inliers)]
+    N = N * np.sign(N @ ref)[:, None]
+    return Axis(N.mean(axis=0), group.centers.mean(axis=0))

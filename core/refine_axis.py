@@ -1,0 +1,181 @@
+"""Refinement of an axis on its symmetric support, and how well an axis explains a surface.
+
+Every normal line of a surface of revolution meets the axis, so each normal
+lies in the meridian plane spanned by the axis and the point. The moment
+residual n . (a x (p - c)) (Pottmann & Randrup's line-complex condition,
+which grows with the distance from the axis and so gives far points the
+leverage they deserve on the direction) is minimised with a robust loss over
+the supporting vertices, starting from the consensus axis of the circles.
+This is not in the paper: its axis is the plain mean of the clustered
+circles, which carries their sampling noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import igl
+import numpy as np
+from scipy.optimize import least_squares
+
+from .axis import Axis
+
+MERIDIAN_TOLERANCE_DEG = 10.0
+
+
+def vertex_normals(V, F):
+    """Area-weighted unit vertex normals, (n, 3); zero-area stars get a zero normal."""
+    N = igl.per_vertex_normals(V, F, igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA)
+    N = np.nan_to_num(np.asarray(N, dtype=float))
+    return N
+
+
+def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=2e-3, rng=None):
+    """Robust least-squares refinement of `axis` from points and normals.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Points.
+    N : (n, 3) float
+        Unit normals at the points.
+    axis : Axis
+        Starting axis (must be near the answer: this is a local method).
+    weights : (n,) float
+        Non-negative weights (support times area); zero rows are ignored.
+    scale : float
+        Length scale of the object (bounding-box diagonal).
+    max_points : int
+        Points used at most (a weighted random subset above that).
+    loss_scale : float
+        Residual size, as a fraction of `scale`, above which the soft-L1
+        loss stops growing quadratically (outliers: handles, breaks).
+    rng : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    Axis
+    """
+    rng = np.random.default_rng(rng)
+    w = np.asarray(weights, dtype=float)
+    idx = np.flatnonzero(w > 0)
+    if len(idx) < 10:
+        return axis
+    if len(idx) > max_points:
+        idx = rng.choice(idx, max_points, replace=False, p=w[idx] / w[idx].sum())
+        sw = np.ones(len(idx))
+    else:
+        sw = np.sqrt(w[idx] / w[idx].mean())
+    P = (V[idx] - axis.point) / scale
+    Nn = N[idx]
+    a0 = axis.direction
+    e1 = np.cross(a0, [1.0, 0, 0] if abs(a0[0]) < 0.9 else [0, 0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a0, e1)
+
+    def line(x):
+        a = a0 + x[0] * e1 + x[1] * e2
+        a /= np.linalg.norm(a)
+        c = x[2] * e1 + x[3] * e2
+        return a, c
+
+    def residuals(x):
+        a, c = line(x)
+        return sw * np.einsum("ij,ij->i", Nn, np.cross(a, P - c))
+
+    fit = least_squares(residuals, np.zeros(4), loss="soft_l1", f_scale=loss_scale,
+                        x_scale=np.array([0.05, 0.05, 0.05, 0.05]))
+    a, c = line(fit.x)
+    return Axis(a, axis.point + c * scale)
+
+
+@dataclass
+class AxisFit:
+    """How well an axis explains the normals of a surface.
+
+    Attributes
+    ----------
+    consistency : float
+        Area share of the wall-like surface whose normals lie within the
+        tolerance of their meridian plane (soft count), in [0, 1].
+    informative : float
+        Area share of the surface that constrains the axis (normals not
+        parallel to it, points off it); flat faces across the axis do not.
+    """
+
+    consistency: float
+    informative: float
+
+
+def axis_fit(V, N, areas, axis, *, scale, tolerance_deg=MERIDIAN_TOLERANCE_DEG):
+    """Meridian consistency of an axis on a surface (used for the confidence).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    N : (n, 3) float
+        Unit normals.
+    areas : (n,) float
+        Vertex areas.
+    axis : Axis
+    scale : float
+        Bounding-box diagonal: points closer than 2 % of it to the axis are
+        ignored (their meridian plane is ill-defined).
+
+    Returns
+    -------
+    AxisFit
+    """
+    d = V - axis.point
+    t = np.cross(axis.direction, d)
+    radius = np.linalg.norm(t, axis=1)
+    near_axis = radius < 0.02 * scale
+    t = t / np.where(near_axis, 1.0, radius)[:, None]
+    sin_meridian = np.abs(np.einsum("ij,ij->i", N, t))
+    # Normals along the axis say nothing about where the axis is.
+    across = np.linalg.norm(np.cross(N, axis.direction), axis=1)
+    w = areas * across * ~near_axis
+    total = areas.sum()
+    if w.sum() <= 0 or total <= 0:
+        return AxisFit(0.0, 0.0)
+    tol = np.sin(np.radians(tolerance_deg))
+    score = np.exp(-((sin_meridian / tol) ** 2))
+    return AxisFit(float((w * score).sum() / w.sum()), float(w.sum() / total))
+
+
+def sphere_likeness(V, N, weights, *, scale):
+    """How nearly all normal lines pass through one point (as on a sphere).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    N : (n, 3) float
+        Unit normals.
+    weights : (n,) float
+    scale : float
+        Bounding-box diagonal.
+
+    Returns
+    -------
+    centre : (3,) float
+        The point nearest to all normal lines (weighted least squares).
+    spread : float
+        Weighted median distance of the normal lines from `centre`, as a
+        fraction of `scale`: near 0 on a sphere, where every axis through the
+        centre fits and none can be singled out.
+    """
+    w = np.asarray(weights, dtype=float)
+    # Projector onto the plane normal to each line: |(I - n n^T)(p - c)| is
+    # the distance of the line through p along n from c.
+    P = np.eye(3)[None] - N[:, :, None] * N[:, None, :]
+    A = np.einsum("i,ijk->jk", w, P)
+    b = np.einsum("i,ijk,ik->j", w, P, V)
+    try:
+        centre = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return V.mean(axis=0), np.inf
+    dist = np.linalg.norm(np.einsum("ijk,ik->ij", P, V - centre), axis=1)
+    order = np.argsort(dist)
+    cw = np.cumsum(w[order])
+    median = dist[order][min(np.searchsorted(cw, 0.5 * cw[-1]), len(dist) - 1)]
+    return centre, float(median / scale)

@@ -1,0 +1,171 @@
+"""The symmetric support: which part of a mesh a detected axis explains (paper, section 3.3).
+
+Every vertex p defines an implicit circle about the axis (its height h and
+radius r). The paper counts the mesh points within lambda of that circle.
+In the axis frame that is a disc query in the (radius, height) half-plane;
+we bin the half-plane at lambda / 2 and count with a disc filter, which is
+exact up to the binning and linear in the number of vertices.
+
+Counts depend on the sampling density and on how much of the vessel
+survives, so the default measure is the circle's *angular coverage*: the
+fraction of the 360 degrees at which the mesh passes within lambda of the
+circle. A handle covers a few degrees of its circle, a wall covers as much
+as the break left. Coverage is divided by a reference, the area-weighted
+90th percentile over the mesh (how much of a full turn the scan has at
+best), so that a quarter of a pot still scores 1 on its body, and clipped
+to [0, 1]. The mask is `values >= threshold` (default 0.5: a vertex whose
+circle is covered at least half as well as the best-covered circles).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.ndimage as ndi
+
+from .axis import Axis, frame_from_axis
+from .validate import mesh_scale, validate_points
+
+ANGULAR_BINS = 72
+REFERENCE_PERCENTILE = 90
+
+
+@dataclass
+class SupportResult:
+    """Per-vertex symmetric support for one axis.
+
+    Attributes
+    ----------
+    values : (n,) float
+        Support in [0, 1].
+    mask : (n,) bool
+        `values >= threshold`.
+    threshold : float
+    coverage : (n,) float
+        Raw angular coverage of each vertex' circle (fraction of 360 degrees),
+        or the raw neighbour count for the paper's measure.
+    reference : float
+        The coverage (or count) that maps to support 1.
+    fraction : float
+        Area fraction of the mesh inside the mask.
+    """
+
+    values: np.ndarray
+    mask: np.ndarray
+    threshold: float
+    coverage: np.ndarray
+    reference: float
+    fraction: float
+
+
+class SymmetricSupport:
+    """Support of many candidate axes on one mesh (set up once, query per axis).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices.
+    F : (m, 3) int, optional
+        Faces; used for area weights and extra samples at face centres.
+        Without faces every vertex weighs the same.
+    lam : float
+        Band half-width as a fraction of the bounding-box diagonal (paper: 1 %).
+    measure : {"coverage", "count"}
+        Angular coverage (default) or the paper's neighbour count.
+    threshold : float
+        Support at or above which a vertex is in the mask.
+    """
+
+    def __init__(self, V, F=None, *, lam=0.01, measure="coverage", threshold=0.5):
+        if measure not in ("coverage", "count"):
+            raise ValueError(f"unknown support measure {measure!r} (use 'coverage' or 'count')")
+        if not 0 < lam < 1:
+            raise ValueError("lam is a fraction of the diagonal and must lie in (0, 1)")
+        self.V = validate_points(V)
+        self.F = None if F is None else np.asarray(F, dtype=np.int64)
+        self.diag, self.edge = mesh_scale(self.V, self.F)
+        self.lam = lam * self.diag
+        self.measure = measure
+        self.threshold = float(threshold)
+        n = len(self.V)
+        if self.F is None:
+            self.weights = np.ones(n)
+            self.samples = self.V
+            self.edge = self.lam
+        else:
+            area = 0.5 * np.linalg.norm(
+                np.cross(self.V[self.F[:, 1]] - self.V[self.F[:, 0]],
+                         self.V[self.F[:, 2]] - self.V[self.F[:, 0]]), axis=1)
+            self.weights = np.bincount(self.F.ravel(), np.repeat(area / 3, 3), minlength=n)
+            # Face centres fill the angular gaps between vertices of coarse meshes.
+            self.samples = np.concatenate([self.V, self.V[self.F].mean(axis=1)])
+
+    def __call__(self, axis: Axis) -> SupportResult:
+        R = frame_from_axis(axis)
+        local = (self.samples - axis.point) @ R.T
+        h = local[:, 1]
+        r = np.hypot(local[:, 0], local[:, 2])
+        n = len(self.V)
+        cell = self.lam / 2
+        ri = np.floor(r / cell).astype(np.int64)
+        hi = np.floor((h - h.min()) / cell).astype(np.int64)
+        shape = (ri.max() + 1, hi.max() + 1)
+        disc = _disc(2)
+        if self.measure == "count":
+            counts = np.zeros(shape)
+            np.add.at(counts, (ri[:n], hi[:n]), 1.0)
+            raw = ndi.convolve(counts, disc.astype(float), mode="constant")[ri[:n], hi[:n]]
+        else:
+            theta = np.arctan2(local[:, 2], local[:, 0])
+            ti = np.floor((theta + np.pi) / (2 * np.pi) * ANGULAR_BINS).astype(np.int64)
+            ti = np.minimum(ti, ANGULAR_BINS - 1)
+            occupied = np.zeros((*shape, ANGULAR_BINS), dtype=bool)
+            occupied[ri, hi, ti] = True
+            occupied = ndi.maximum_filter(occupied, footprint=disc[:, :, None], mode="constant")
+            occupied = _close_angular_gaps(occupied, cell, self.edge)
+            raw = occupied.mean(axis=2)[ri[:n], hi[:n]]
+        w = self.weights
+        reference = float(_weighted_percentile(raw, w, REFERENCE_PERCENTILE))
+        values = np.clip(raw / reference, 0, 1) if reference > 0 else np.zeros(n)
+        mask = values >= self.threshold
+        fraction = float(w[mask].sum() / w.sum())
+        return SupportResult(values, mask, self.threshold, raw, reference, fraction)
+
+
+def symmetric_support(V, axis, *, lam=0.01, F=None, measure="coverage", threshold=0.5):
+    """Support of one axis on a mesh: see `SymmetricSupport` for the parameters.
+
+    Returns
+    -------
+    SupportResult
+    """
+    return SymmetricSupport(V, F, lam=lam, measure=measure, threshold=threshold)(axis)
+
+
+def _disc(radius):
+    i = np.arange(-radius, radius + 1)
+    return (i[:, None] ** 2 + i[None, :] ** 2) <= radius * radius + radius
+
+
+def _close_angular_gaps(occupied, cell, edge):
+    """Fill angular gaps narrower than the sample spacing, per radius row.
+
+    Near the axis an angular bin is shorter than the distance between
+    samples, so an intact ring would look patchy without this.
+    """
+    n_r = occupied.shape[0]
+    radius = (np.arange(n_r) + 0.5) * cell
+    arc = radius * 2 * np.pi / ANGULAR_BINS
+    width = np.minimum(np.ceil(edge / np.maximum(arc, 1e-300)).astype(int), ANGULAR_BINS)
+    out = occupied.copy()
+    for w in np.unique(width[width > 1]):
+        rows = width == w
+        out[rows] = ndi.maximum_filter1d(occupied[rows], size=int(w) + 1, axis=2, mode="wrap")
+    return out
+
+
+def _weighted_percentile(x, w, q):
+    order = np.argsort(x)
+    cw = np.cumsum(w[order])
+    return x[order][min(np.searchsorted(cw, q / 100 * cw[-1]), len(x) - 1)]
