@@ -5,7 +5,9 @@ from core.medoid_clustering import medoid_clustering
 
 
 def blobs(rng, centers, sizes, spread):
-    X = np.concatenate([c + rng.normal(scale=spread, size=(n, 2)) for c, n in zip(centers, sizes, strict=True)])
+    X = np.concatenate(
+        [c + rng.normal(scale=spread, size=(n, 2)) for c, n in zip(centers, sizes, strict=True)]
+    )
     truth = np.repeat(np.arange(len(sizes)), sizes)
     return X, truth
 
