@@ -501,9 +501,15 @@ def make_pot(kind="vase", *, rng=None, n_vertices=20000, wall_thickness=0.04, ha
     labels = section.label_at(s)
     start = rng.uniform(0, 2 * np.pi)
     for i in range(int(handles)):
-        theta_h = start + 2 * np.pi * i / handles + rng.uniform(-0.3, 0.3)
-        V, F, labels = _add_handle(V, F, labels, section, spacing, wall_thickness, irregular,
-                                   rng, theta_h)
+        for attempt in range(5):  # a rare footprint or route fails: draw another
+            theta_h = start + 2 * np.pi * i / handles + rng.uniform(-0.3, 0.3)
+            try:
+                V, F, labels = _add_handle(V, F, labels, section, spacing, wall_thickness,
+                                           irregular, rng, theta_h)
+                break
+            except ValueError:
+                if attempt == 4:
+                    raise
     mask = np.r_[mask, labels[len(mask):] < 0]
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
