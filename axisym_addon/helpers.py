@@ -12,21 +12,21 @@ import threading
 
 import numpy as np
 
-# Operator property -> keyword of core.detect.detect_axis. Defaults are the
-# paper's (section 3.1 and 4.1); the number of samples is not given there.
-DETECT_PARAMETERS = {
-    "n_samples": "n_samples",
-    "k_neighbours": "k",
-    "ransac_iterations": "ransac_iterations",
-    "ransac_threshold": "ransac_threshold",
-    "orientation_alpha": "orientation_alpha",
-    "orientation_beta": "orientation_beta",
-    "orientation_min_size": "orientation_min_size",
-    "axis_alpha": "axis_alpha",
-    "axis_beta": "axis_beta",
-    "axis_min_size": "axis_min_size",
-    "support_band": "lam",
-}
+# Tuning parameters of core.detect.detect_axis shown in the redo panel; the
+# operator properties carry the same names.
+DETECT_PARAMETERS = (
+    "samples",
+    "k",
+    "hypotheses",
+    "ransac_threshold",
+    "orientation_alpha",
+    "orientation_beta",
+    "orientation_min_size",
+    "axial_alpha",
+    "axial_beta",
+    "axial_min_size",
+    "support_lambda",
+)
 
 # Heat map control points in sRGB, from no support (deep blue) through the
 # threshold region (pale yellow) to full support (red): readable in Solid view
@@ -120,8 +120,8 @@ def detect_parameters(settings):
     Returns
     -------
     dict
-        `method`, `descriptor` (None for core's default), `rng` (the seed) and
-        the tuning parameters under core's names.
+        `method`, `descriptor` (None: the method's own), `rng` (the seed) and
+        the tuning parameters of `DETECT_PARAMETERS`.
     """
     get = settings.get if isinstance(settings, dict) else lambda name: getattr(settings, name)
     descriptor = get("descriptor").lower()
@@ -130,8 +130,8 @@ def detect_parameters(settings):
         "descriptor": None if descriptor == "default" else descriptor,
         "rng": int(get("seed")),
     }
-    for prop, keyword in DETECT_PARAMETERS.items():
-        params[keyword] = get(prop)
+    for name in DETECT_PARAMETERS:
+        params[name] = get(name)
     return params
 
 

@@ -6,8 +6,6 @@ modifiers applied); the mesh's own data is never changed, only an attribute,
 a vertex group, custom properties and the axis Empty are added.
 """
 
-from __future__ import annotations
-
 import time
 import traceback
 
@@ -17,12 +15,30 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty
 from mathutils import Matrix
 
 from ..core.axis import Axis
-from ..core.detect import detect_axis
+from ..core.descriptors import DESCRIPTORS
+from ..core.detect import DEFAULT_PARAMETERS, METHODS, detect_axis
 from ..core.progress import Cancelled
 from ..core.support import symmetric_support
 from . import helpers
 
 SUPPORT_NAME = "axisym_support"
+
+DESCRIPTOR_LABELS = {
+    "iks": ("IKS", "Heat diffusion in local domains (the paper's choice)"),
+    "hks": ("HKS", "Heat kernel signature"),
+    "wks": ("WKS", "Wave kernel signature"),
+    "curvature": ("Curvature", "Principal curvatures at several scales"),
+}
+DESCRIPTOR_ITEMS = [("DEFAULT", "Method's own", "The descriptor of the chosen method")] + [
+    (name.upper(), *DESCRIPTOR_LABELS.get(name, (name, name))) for name in DESCRIPTORS
+]
+
+
+def _load_method_parameters(operator, _context):
+    """Switching the method in the redo panel loads that method's parameters."""
+    params = METHODS[operator.method.lower()]
+    for name in helpers.DETECT_PARAMETERS:
+        setattr(operator, name, params[name])
 
 
 def axis_empty_name(obj):
@@ -69,21 +85,25 @@ def evaluated_world_mesh(context, obj):
     return helpers.to_world(V.reshape(-1, 3), matrix), F.reshape(-1, 3)
 
 
-def own_world_vertices(obj):
-    """World positions (n, 3) of the object's own vertices, undeformed by modifiers."""
-    V = np.empty(3 * len(obj.data.vertices), dtype=np.float64)
-    obj.data.vertices.foreach_get("co", V)
-    return helpers.to_world(V.reshape(-1, 3), np.array(obj.matrix_world))
+def own_world_mesh(obj):
+    """World positions (n, 3) and triangles (m, 3) of the object's own mesh (no modifiers)."""
+    mesh = obj.data
+    V = np.empty(3 * len(mesh.vertices), dtype=np.float64)
+    mesh.vertices.foreach_get("co", V)
+    mesh.calc_loop_triangles()
+    F = np.empty(3 * len(mesh.loop_triangles), dtype=np.int64)
+    mesh.loop_triangles.foreach_get("vertices", F)
+    return helpers.to_world(V.reshape(-1, 3), np.array(obj.matrix_world)), F.reshape(-1, 3)
 
 
-def support_vertices(context, obj, evaluated=None):
-    """World positions, one per vertex of `obj`, at which the support is measured.
+def support_mesh(context, obj, evaluated=None):
+    """World mesh (V, F) with one vertex per vertex of `obj`, to measure the support on.
 
-    The evaluated positions when the modifiers keep the vertices (a deform);
-    otherwise the object's own vertices, since the support is stored on them.
+    The evaluated mesh when the modifiers keep the vertices (a deform);
+    otherwise the object's own mesh, since the support is stored on its vertices.
     """
-    V = evaluated if evaluated is not None else evaluated_world_mesh(context, obj)[0]
-    return V if len(V) == len(obj.data.vertices) else own_world_vertices(obj)
+    V, F = evaluated if evaluated is not None else evaluated_world_mesh(context, obj)
+    return (V, F) if len(V) == len(obj.data.vertices) else own_world_mesh(obj)
 
 
 def write_support(obj, values, threshold):
@@ -150,66 +170,67 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
 
     method: EnumProperty(
         name="Method",
+        description="Switching loads the method's parameters below",
         items=[
-            ("DEFAULT", "Default", "AxiSym's method: the paper's, refined on the support"),
-            ("PAPER", "Paper", "Exactly the published method (slower)"),
+            ("DEFAULT", "Default", "The paper's method, refined on the support, with a confidence"),
+            ("PAPER", "Paper", "Exactly the published method and its parameters (slower)"),
         ],
         default="DEFAULT",
+        update=_load_method_parameters,
     )
     descriptor: EnumProperty(
         name="Descriptor",
         description="Surface function used to match points around the axis",
-        items=[
-            ("DEFAULT", "Default", "The descriptor that matched best in the benchmark"),
-            ("IKS", "IKS", "Intrinsic kernel signature: heat diffusion in local domains"),
-            ("HKS", "HKS", "Heat kernel signature"),
-            ("WKS", "WKS", "Wave kernel signature"),
-            ("CURVATURE", "Curvature", "Principal curvatures at several scales"),
-        ],
+        items=DESCRIPTOR_ITEMS,
         default="DEFAULT",
     )
-    n_samples: IntProperty(
+    samples: IntProperty(
         name="Samples", description="Farthest-point samples, one circle each",
-        default=500, min=10, soft_max=5000,
+        default=DEFAULT_PARAMETERS["samples"], min=10, soft_max=5000,
     )
-    k_neighbours: IntProperty(
+    k: IntProperty(
         name="Neighbours (k)", description="Most similar points searched per sample",
-        default=200, min=3, soft_max=1000,
+        default=DEFAULT_PARAMETERS["k"], min=3, soft_max=1000,
     )
-    ransac_iterations: IntProperty(
+    hypotheses: IntProperty(
         name="RANSAC circles", description="Random circles tried per sample",
-        default=500, min=1, soft_max=5000,
+        default=DEFAULT_PARAMETERS["hypotheses"], min=1, soft_max=5000,
     )
     ransac_threshold: FloatProperty(
         name="RANSAC threshold", description="Inlier distance, fraction of the diagonal",
-        default=0.005, min=1e-5, max=0.2, precision=4, step=0.01,
+        default=DEFAULT_PARAMETERS["ransac_threshold"], min=1e-5, max=0.2, precision=4,
+        step=0.01,
     )
     orientation_alpha: FloatProperty(
         name="Orientation alpha", description="Largest spread of an orientation cluster",
-        default=0.005, min=0.0, max=1.0, precision=4, step=0.01,
+        default=DEFAULT_PARAMETERS["orientation_alpha"], min=0.0, max=1.0, precision=4,
+        step=0.01,
     )
     orientation_beta: FloatProperty(
         name="Orientation beta", description="Smallest distance between orientation clusters",
-        default=0.01, min=0.0, max=1.0, precision=4, step=0.01,
+        default=DEFAULT_PARAMETERS["orientation_beta"], min=0.0, max=1.0, precision=4,
+        step=0.01,
     )
     orientation_min_size: IntProperty(
         name="Orientation K", description="Fewest circles in an orientation cluster",
-        default=10, min=1,
+        default=DEFAULT_PARAMETERS["orientation_min_size"], min=1,
     )
-    axis_alpha: FloatProperty(
-        name="Axis alpha", description="Largest spread of an axis cluster",
-        default=0.2, min=0.0, precision=3, step=1,
+    axial_alpha: FloatProperty(
+        name="Axial alpha", description="Largest spread of an axis cluster (fraction of diagonal)",
+        default=DEFAULT_PARAMETERS["axial_alpha"], min=0.0, precision=3, step=0.1,
     )
-    axis_beta: FloatProperty(
-        name="Axis beta", description="Smallest distance between axis clusters",
-        default=0.4, min=0.0, precision=3, step=1,
+    axial_beta: FloatProperty(
+        name="Axial beta",
+        description="Smallest distance between axis clusters (fraction of diagonal)",
+        default=DEFAULT_PARAMETERS["axial_beta"], min=0.0, precision=3, step=0.1,
     )
-    axis_min_size: IntProperty(
-        name="Axis K", description="Fewest circles in an axis cluster", default=5, min=1,
+    axial_min_size: IntProperty(
+        name="Axial K", description="Fewest circles in an axis cluster",
+        default=DEFAULT_PARAMETERS["axial_min_size"], min=1,
     )
-    support_band: FloatProperty(
+    support_lambda: FloatProperty(
         name="Support band", description="Support distance to a circle, fraction of the diagonal",
-        default=0.01, min=1e-4, max=0.2, precision=4, step=0.01,
+        default=DEFAULT_PARAMETERS["support_lambda"], min=1e-4, max=0.2, precision=4, step=0.01,
     )
     seed: IntProperty(name="Seed", description="Random seed: same seed, same axis", default=0,
                       min=0)
@@ -333,8 +354,11 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
         if len(V) != len(obj.data.vertices):
             # Modifiers changed the vertex count: measure the support on the object's own
             # vertices, where it is stored.
-            support = symmetric_support(own_world_vertices(obj), axis, lam=self.support_band)
-            values, threshold = support.values, support.threshold
+            own_V, own_F = own_world_mesh(obj)
+            support = symmetric_support(
+                own_V, axis, F=own_F, lam=result.parameters["support_lambda"],
+                measure=result.parameters["support_measure"], threshold=threshold)
+            values = support.values
         write_support(obj, values, threshold)
         empty = place_axis_empty(context, obj, axis, V)
         store_axis(obj, axis.direction, axis.point)
@@ -356,9 +380,9 @@ class AXISYM_OT_update_support(bpy.types.Operator):
     bl_label = "Recompute support"
     bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender reads a plain set)
 
-    support_band: FloatProperty(
+    support_lambda: FloatProperty(
         name="Support band", description="Support distance to a circle, fraction of the diagonal",
-        default=0.01, min=1e-4, max=0.2, precision=4, step=0.01,
+        default=DEFAULT_PARAMETERS["support_lambda"], min=1e-4, max=0.2, precision=4, step=0.01,
     )
 
     @classmethod
@@ -377,8 +401,11 @@ class AXISYM_OT_update_support(bpy.types.Operator):
         obj = context.active_object
         try:
             direction, point = helpers.axis_from_matrix(np.array(find_axis_empty(obj).matrix_world))
-            V = support_vertices(context, obj)
-            support = symmetric_support(V, Axis(direction, point), lam=self.support_band)
+            V, F = support_mesh(context, obj)
+            support = symmetric_support(
+                V, Axis(direction, point), F=F, lam=self.support_lambda,
+                measure=DEFAULT_PARAMETERS["support_measure"],
+                threshold=DEFAULT_PARAMETERS["support_threshold"])
         except ValueError as err:
             self.report({"ERROR"}, f"Cannot recompute the support of '{obj.name}': {err}")
             return {"CANCELLED"}

@@ -98,11 +98,11 @@ def test_weight_levels_cover_every_vertex_once():
 
 
 def operator_settings(**changes):
-    settings = {"method": "DEFAULT", "descriptor": "DEFAULT", "seed": 3, "n_samples": 500,
-                "k_neighbours": 200, "ransac_iterations": 500, "ransac_threshold": 0.005,
+    settings = {"method": "DEFAULT", "descriptor": "DEFAULT", "seed": 3, "samples": 500,
+                "k": 200, "hypotheses": 500, "ransac_threshold": 0.005,
                 "orientation_alpha": 0.005, "orientation_beta": 0.01,
-                "orientation_min_size": 10, "axis_alpha": 0.2, "axis_beta": 0.4,
-                "axis_min_size": 5, "support_band": 0.01}
+                "orientation_min_size": 10, "axial_alpha": 0.2, "axial_beta": 0.4,
+                "axial_min_size": 5, "support_lambda": 0.01}
     settings.update(changes)
     return settings
 
@@ -110,10 +110,21 @@ def operator_settings(**changes):
 def test_detect_parameters_maps_operator_settings_to_core_names():
     params = helpers.detect_parameters(operator_settings())
     assert params["method"] == "default" and params["descriptor"] is None
-    assert params["rng"] == 3 and params["k"] == 200 and params["lam"] == 0.01
-    assert set(params) == {"method", "descriptor", "rng", *helpers.DETECT_PARAMETERS.values()}
+    assert params["rng"] == 3 and params["k"] == 200 and params["support_lambda"] == 0.01
+    assert set(params) == {"method", "descriptor", "rng", *helpers.DETECT_PARAMETERS}
     paper = helpers.detect_parameters(operator_settings(method="PAPER", descriptor="IKS"))
     assert paper["method"] == "paper" and paper["descriptor"] == "iks"
+
+
+def test_redo_panel_parameters_are_cores():
+    from core.detect import METHODS, resolve_parameters
+
+    for method, params in METHODS.items():
+        assert set(helpers.DETECT_PARAMETERS) <= set(params)
+        settings = operator_settings(method=method.upper(),
+                                     **{n: params[n] for n in helpers.DETECT_PARAMETERS})
+        resolved = resolve_parameters(**helpers.detect_parameters(settings) | {"rng": None})
+        assert resolved == params  # the method's own values reproduce the method
 
 
 def test_detect_parameters_reads_attributes_of_an_operator():

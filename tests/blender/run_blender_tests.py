@@ -153,25 +153,27 @@ class Session:
 
 
 def make_test_pot(seed):
-    """(V, F, handle mask, axis) of a broken pot with a handle, axis in its own frame."""
-    try:
-        from core.synthetic import cut_pot, make_pot
-    except ImportError:  # the shared generator is not available: a simpler pot
-        from simple_pot import broken_pot_with_handle
-
-        return broken_pot_with_handle(seed)
+    """(V, F, handle mask, axis) of a broken vase with two handles, in its own frame."""
     import numpy as np
 
+    from core.synthetic import break_pot, make_pot
+
     rng = np.random.default_rng(seed)
-    pot = cut_pot(make_pot("vase", rng=rng, n_vertices=6000, handles=1), keep=0.6, rng=rng)
+    pot = make_pot("vase", rng=rng, n_vertices=6000, handles=2)
+    pot = break_pot(pot, fragments=1, size=0.2, rng=rng)
     return pot.V, pot.F, pot.handle, pot.axis
 
 
 def world_pose(seed):
-    """A random object transform: rotation, uniform scale and translation."""
-    from simple_pot import random_world_matrix
+    """A random object transform (4, 4): rotation, uniform scale and translation."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
 
-    return random_world_matrix(seed + 1)
+    rng = np.random.default_rng(seed + 1)
+    A = np.eye(4)
+    A[:3, :3] = Rotation.random(random_state=rng).as_matrix() * rng.uniform(0.5, 3.0)
+    A[:3, 3] = rng.uniform(-5.0, 5.0, 3)
+    return A
 
 
 def vertex_coordinates(obj):
@@ -333,18 +335,22 @@ def test_detect_and_update(session):
 
 
 def test_modifiers_and_undo(session):
-    """Evaluated (deformed) mesh, and what undo can be checked in background mode."""
+    """Modifiers (a shift, a decimation), and what undo can be checked in background mode."""
     import numpy as np
 
     from core.axis import Axis
 
     bpy = session.bpy
     session.new_scene()
-    V, F, _, axis = make_test_pot(session.args.seed + 1)
+    V, F, handle, axis = make_test_pot(session.args.seed + 1)
     obj = session.add_mesh("moved", V, F)
-    # A deform modifier moving the whole pot: the axis must come from the evaluated mesh.
+    # The axis must come from the evaluated mesh: shifted by +2 along X (a displacement
+    # without texture), then decimated, so the support is measured on the own vertices.
     lift = obj.modifiers.new("lift", "DISPLACE")
-    lift.direction, lift.mid_level, lift.strength = "X", 0.0, 2.0  # no texture: +2 along X
+    lift.direction, lift.mid_level, lift.strength = "X", 0.0, 2.0
+    obj.modifiers.new("coarse", "DECIMATE").ratio = 0.5
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    check(len(evaluated.vertices) < 0.6 * len(V), "the decimation did not take effect")
     before = scene_state(bpy)
     # As the panel's button calls it: in background mode invoke runs synchronously.
     check(bpy.ops.axisym.detect_axis("INVOKE_DEFAULT") == {"FINISHED"}, "detect_axis failed")
@@ -353,6 +359,11 @@ def test_modifiers_and_undo(session):
     offset = float(truth.distance_to_points(M[:3, 3][None])[0])
     diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
     check(offset <= 0.01 * diag, f"modifiers ignored: the axis is {offset:.3f} off")
+    weights = support_weights(obj)
+    check(len(support_colours(obj)) == len(V) and not np.isnan(weights).any(),
+          "the support is not stored on every vertex of the object")
+    check(weights[handle].mean() < 0.5 * weights[~handle].mean(),
+          "the handle's support is not low on the undecimated vertices")
     for op in (bpy.types.AXISYM_OT_detect_axis, bpy.types.AXISYM_OT_update_support,
                bpy.types.AXISYM_OT_paint_support):
         check({"REGISTER", "UNDO"} <= set(op.bl_options), f"{op.bl_idname} does not push undo")
@@ -395,31 +406,17 @@ def test_bad_input(session):
 
 
 def test_no_axis_found(session):
-    """When core finds no axis, the operator says so and adds nothing (core stubbed here)."""
-    import types
-
-    import numpy as np
-
+    """A box has no axis of revolution: the operator says so and adds nothing."""
     bpy = session.bpy
     session.new_scene()
-    V, F, _, _ = make_test_pot(session.args.seed)
-    session.add_mesh("slab", V, F)
-    operators = sys.modules[MODULE + ".axisym_addon.operators"]
-
-    def finds_nothing(V, F, **_):
-        n = len(V)
-        return types.SimpleNamespace(
-            axis=None, reason="no axially symmetric region was found", confidence=0.02,
-            support=np.zeros(n), support_mask=np.zeros(n, bool), support_threshold=0.5)
-
-    real = operators.detect_axis
-    operators.detect_axis = finds_nothing
-    try:
-        before = scene_state(bpy)
-        result = bpy.ops.axisym.detect_axis()
-    finally:
-        operators.detect_axis = real
-    check(result == {"CANCELLED"}, f"detect_axis returned {result} without an axis")
+    bpy.ops.mesh.primitive_cube_add()
+    box = bpy.context.active_object
+    box.scale = (1.0, 0.6, 0.3)
+    box.modifiers.new("fine", "SUBSURF").subdivision_type = "SIMPLE"
+    box.modifiers["fine"].levels = 4
+    before = scene_state(bpy)
+    result = bpy.ops.axisym.detect_axis()
+    check(result == {"CANCELLED"}, f"detect_axis returned {result} on a box")
     check(scene_state(bpy) == before, "detect_axis added something without an axis")
 
 
@@ -428,7 +425,7 @@ TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo, test_n
 
 
 def run_checks(args):
-    sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "blender")]
+    sys.path.insert(0, str(ROOT))
     session = Session(args)
     failures = 0
     try:
