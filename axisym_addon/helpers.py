@@ -108,7 +108,7 @@ def weight_levels(values, resolution=1000):
     return [(float(level) / resolution, idx) for level, idx in zip(levels, groups, strict=True)]
 
 
-def detect_parameters(settings):
+def detect_parameters(settings, is_set=None):
     """Keyword arguments for core's `detect_axis` from operator `settings`.
 
     Parameters
@@ -116,6 +116,10 @@ def detect_parameters(settings):
     settings : mapping or object
         Values by operator property name (an operator itself works: the
         properties are read as attributes).
+    is_set : callable, optional
+        `is_set(name)` tells whether a tuning parameter was given (by a script
+        or in the redo panel); the others are passed as None, which core
+        replaces by the chosen method's own value.
 
     Returns
     -------
@@ -131,7 +135,7 @@ def detect_parameters(settings):
         "rng": int(get("seed")),
     }
     for name in DETECT_PARAMETERS:
-        params[name] = get(name)
+        params[name] = get(name) if is_set is None or is_set(name) else None
     return params
 
 

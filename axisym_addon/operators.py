@@ -256,6 +256,9 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
             return None
         return obj, V, F
 
+    def _core_parameters(self):
+        return helpers.detect_parameters(self, self.properties.is_property_set)
+
     def execute(self, context):
         prepared = self._prepare(context)
         if prepared is None:
@@ -266,7 +269,7 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
         wm.progress_begin(0, 100)
         try:
             result = detect_axis(V, F, progress=lambda f, _: wm.progress_update(int(100 * f)),
-                                 **helpers.detect_parameters(self))
+                                 **self._core_parameters())
         except ValueError as err:
             self.report({"ERROR"}, f"Cannot analyse '{obj.name}': {err}")
             return {"CANCELLED"}
@@ -285,7 +288,7 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
         self._V = V
         self._start = time.perf_counter()
         self._job = helpers.BackgroundJob(
-            detect_axis, V, F, cancel_error=Cancelled, **helpers.detect_parameters(self)
+            detect_axis, V, F, cancel_error=Cancelled, **self._core_parameters()
         ).start()
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)

@@ -127,6 +127,16 @@ def test_redo_panel_parameters_are_cores():
         assert resolved == params  # the method's own values reproduce the method
 
 
+def test_parameters_left_unset_are_the_methods_own():
+    from core.detect import PAPER_PARAMETERS, resolve_parameters
+
+    settings = operator_settings(method="PAPER", axial_alpha=0.02, k=50)
+    params = helpers.detect_parameters(settings, is_set=lambda name: name == "k")
+    assert params["k"] == 50 and params["axial_alpha"] is None
+    resolved = resolve_parameters(**params | {"rng": None})
+    assert resolved["axial_alpha"] == PAPER_PARAMETERS["axial_alpha"] and resolved["k"] == 50
+
+
 def test_detect_parameters_reads_attributes_of_an_operator():
     class FakeOperator:
         pass

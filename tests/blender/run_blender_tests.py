@@ -321,8 +321,11 @@ def test_detect_and_update(session):
           "axisym_direction does not follow the moved Empty")
     check(np.array_equal(vertex_coordinates(obj), local_before), "the vertices were modified")
 
-    # Detecting again reuses the Empty and the layers instead of adding new ones.
-    bpy.ops.axisym.detect_axis()
+    # Detecting again (with a script's parameters) reuses the Empty and the layers.
+    result = bpy.ops.axisym.detect_axis(seed=1, samples=300, descriptor="CURVATURE")
+    check(result == {"FINISHED"}, f"detect_axis with parameters returned {result}")
+    again = np.array(empty.matrix_world.col[2].xyz)
+    check(Axis(again, M[:3, 3]).angle_to(truth) <= 2.0, "the second detection is off")
     check(sum(o.name.startswith("pot_axis") for o in bpy.data.objects) == 1,
           "detecting again added a second Empty")
     check(list(obj.vertex_groups.keys()) == ["axisym_support"], "a second group was added")
