@@ -280,16 +280,8 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
-        prepared = self._prepare(context)
-        if prepared is None:
+        if not self._start_job(context):
             return {"CANCELLED"}
-        obj, V, F = prepared
-        self._object_name = obj.name
-        self._V = V
-        self._start = time.perf_counter()
-        self._job = helpers.BackgroundJob(
-            detect_axis, V, F, cancel_error=Cancelled, **self._core_parameters()
-        ).start()
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)
@@ -300,16 +292,43 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
     def modal(self, context, event):
         if event.type == "ESC" and event.value == "PRESS":
             self._job.cancel()
+            return {"RUNNING_MODAL"}
         if event.type != "TIMER":
-            return {"PASS_THROUGH"} if event.type != "ESC" else {"RUNNING_MODAL"}
+            return {"PASS_THROUGH"}  # the user can keep navigating the view
+        context.window_manager.progress_update(int(100 * self._job.fraction))
+        note = "cancelling..." if self._job.cancelled else "Esc to cancel"
+        context.workspace.status_text_set(
+            f"AxiSym: {self._job.message} ({100 * self._job.fraction:.0f} %), {note}"
+        )
         if not self._job.done:
-            context.window_manager.progress_update(int(100 * self._job.fraction))
-            note = "cancelling..." if self._job.cancelled else "Esc to cancel"
-            context.workspace.status_text_set(
-                f"AxiSym: {self._job.message} ({100 * self._job.fraction:.0f} %), {note}"
-            )
             return {"RUNNING_MODAL"}
         self._stop_feedback(context)
+        status = self._collect_job(context)
+        if status == {"FINISHED"}:
+            set_solid_attribute_colour(context)
+        return status
+
+    def cancel(self, context):
+        """Blender ends the modal run (a file is loaded, Blender quits): stop the worker."""
+        self._job.cancel()
+        self._stop_feedback(context)
+
+    def _start_job(self, context):
+        """Start core's detection in a worker thread on a copy of the mesh; False if not."""
+        prepared = self._prepare(context)
+        if prepared is None:
+            return False
+        obj, V, F = prepared
+        self._object_name = obj.name
+        self._V = V
+        self._start = time.perf_counter()
+        self._job = helpers.BackgroundJob(
+            detect_axis, V, F, cancel_error=Cancelled, **self._core_parameters()
+        ).start()
+        return True
+
+    def _collect_job(self, context):
+        """On the main thread, after the worker ended: write its result or report why not."""
         try:
             result = self._job.outcome()
         except Cancelled:
@@ -326,15 +345,7 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
         if obj is None or obj.type != "MESH":
             self.report({"ERROR"}, f"'{self._object_name}' was removed during the detection")
             return {"CANCELLED"}
-        status = self._finish(context, obj, self._V, result, time.perf_counter() - self._start)
-        if status == {"FINISHED"}:
-            set_solid_attribute_colour(context)
-        return status
-
-    def cancel(self, context):
-        """Blender ends the modal run (a file is loaded, Blender quits): stop the worker."""
-        self._job.cancel()
-        self._stop_feedback(context)
+        return self._finish(context, obj, self._V, result, time.perf_counter() - self._start)
 
     def _stop_feedback(self, context):
         wm = context.window_manager

@@ -408,6 +408,63 @@ def test_bad_input(session):
     check(obj.mode == "OBJECT", "could not leave Edit Mode")
 
 
+def detect_steps(bpy):
+    """The detect operator's worker-thread steps bound to a plain object.
+
+    Blender runs no modal operators in background mode (there is no event
+    loop), so the steps the modal run takes are driven here by hand.
+    """
+    import types
+
+    cls = bpy.types.AXISYM_OT_detect_axis
+    steps = types.SimpleNamespace(reports=[])
+    for prop in bpy.ops.axisym.detect_axis.get_rna_type().properties:
+        if prop.identifier != "rna_type":
+            setattr(steps, prop.identifier, prop.default)
+    steps.properties = types.SimpleNamespace(is_property_set=lambda name: False)
+    steps.report = lambda kind, message: steps.reports.append((set(kind), message))
+    for name in ("_prepare", "_core_parameters", "_start_job", "_collect_job", "_finish"):
+        setattr(steps, name, types.MethodType(getattr(cls, name), steps))
+    return steps
+
+
+def test_worker_thread_and_cancel(session):
+    """The interactive path: core runs in a worker thread; cancelling changes nothing."""
+    import time
+
+    import numpy as np
+
+    from core.axis import Axis
+
+    bpy = session.bpy
+    session.new_scene()
+    V, F, _, axis = make_test_pot(session.args.seed + 2)
+    session.add_mesh("threaded", V, F)
+    before = scene_state(bpy)
+
+    steps = detect_steps(bpy)
+    check(steps._start_job(bpy.context), "the worker did not start")
+    steps._job.cancel()
+    steps._job.join(60)
+    check(steps._collect_job(bpy.context) == {"CANCELLED"}, "a cancelled run did not cancel")
+    check(any("cancelled" in message for _, message in steps.reports),
+          f"no cancel report: {steps.reports}")
+    check(scene_state(bpy) == before, "a cancelled detection changed the scene")
+
+    steps = detect_steps(bpy)
+    check(steps._start_job(bpy.context), "the worker did not start")
+    messages = set()
+    deadline = time.monotonic() + 120
+    while not steps._job.done and time.monotonic() < deadline:
+        messages.add(steps._job.message)
+        time.sleep(0.02)
+    check(steps._job.done, "the worker did not finish in 120 s")
+    check(len(messages) >= 2, f"the progress hardly moved: {messages}")
+    check(steps._collect_job(bpy.context) == {"FINISHED"}, f"the run failed: {steps.reports}")
+    M = np.array(bpy.data.objects["threaded_axis"].matrix_world)
+    check(Axis(M[:3, 2], M[:3, 3]).angle_to(axis) <= 2.0, "the worker's axis is off")
+
+
 def test_no_axis_found(session):
     """A box has no axis of revolution: the operator says so and adds nothing."""
     bpy = session.bpy
@@ -423,8 +480,8 @@ def test_no_axis_found(session):
     check(scene_state(bpy) == before, "detect_axis added something without an axis")
 
 
-TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo, test_no_axis_found,
-         test_bad_input]
+TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo,
+         test_worker_thread_and_cancel, test_no_axis_found, test_bad_input]
 
 
 def run_checks(args):
