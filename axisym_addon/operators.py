@@ -21,7 +21,12 @@ from ..core.progress import Cancelled
 from ..core.support import symmetric_support
 from . import helpers
 
-SUPPORT_NAME = "axisym_support"
+# The support as weights (Weight Paint, read by the repair) and as heat-map colours.
+# The names differ on purpose: Blender 4.5 resolves a material's attribute name to a
+# vertex group first, and its renderer crashes on a colour attribute sharing a
+# vertex group's name.
+SUPPORT_GROUP = "axisym_support"
+SUPPORT_COLORS = "axisym_support_color"
 
 DESCRIPTOR_LABELS = {
     "iks": ("IKS", "Heat diffusion in local domains (the paper's choice)"),
@@ -109,17 +114,17 @@ def support_mesh(context, obj, evaluated=None):
 def write_support(obj, values, threshold):
     """Store support `values` (n,) as a heat-map colour attribute and a vertex group."""
     mesh = obj.data
-    attr = mesh.attributes.get(SUPPORT_NAME)
+    attr = mesh.attributes.get(SUPPORT_COLORS)
     if attr is not None and (attr.domain != "POINT" or attr.data_type != "FLOAT_COLOR"):
         mesh.attributes.remove(attr)
         attr = None
     if attr is None:
-        attr = mesh.color_attributes.new(SUPPORT_NAME, "FLOAT_COLOR", "POINT")
+        attr = mesh.color_attributes.new(SUPPORT_COLORS, "FLOAT_COLOR", "POINT")
     attr.data.foreach_set("color", helpers.heat_colors(values).ravel())
     mesh.color_attributes.active_color = attr
     mesh.update()
 
-    group = obj.vertex_groups.get(SUPPORT_NAME) or obj.vertex_groups.new(name=SUPPORT_NAME)
+    group = obj.vertex_groups.get(SUPPORT_GROUP) or obj.vertex_groups.new(name=SUPPORT_GROUP)
     for weight, indices in helpers.weight_levels(values):
         group.add(indices.tolist(), weight, "REPLACE")
     obj.vertex_groups.active_index = group.index
@@ -443,20 +448,20 @@ class AXISYM_OT_paint_support(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         problem = mesh_problem(context)
-        if problem is None and SUPPORT_NAME not in context.active_object.vertex_groups:
-            problem = "Detect the axis first: there is no 'axisym_support' vertex group"
+        if problem is None and SUPPORT_GROUP not in context.active_object.vertex_groups:
+            problem = f"Detect the axis first: there is no '{SUPPORT_GROUP}' vertex group"
         if problem:
             cls.poll_message_set(problem)
         return problem is None
 
     def execute(self, context):
         obj = context.active_object
-        obj.vertex_groups.active_index = obj.vertex_groups[SUPPORT_NAME].index
+        obj.vertex_groups.active_index = obj.vertex_groups[SUPPORT_GROUP].index
         if obj.mode != "WEIGHT_PAINT":
             bpy.ops.object.mode_set(mode="WEIGHT_PAINT")
         self.report(
             {"INFO"},
-            "Painting 'axisym_support': weight 1 marks symmetric regions, 0 excludes them "
+            f"Painting '{SUPPORT_GROUP}': weight 1 marks symmetric regions, 0 excludes them "
             f"(threshold {obj.get('axisym_support_threshold', 0.5):.2f})",
         )
         return {"FINISHED"}

@@ -2,7 +2,7 @@
 
 import bpy
 
-from .operators import SUPPORT_NAME, axis_empty_name
+from .operators import SUPPORT_COLORS, SUPPORT_GROUP, axis_empty_name
 
 
 class AXISYM_PT_axis(bpy.types.Panel):
@@ -29,8 +29,10 @@ class AXISYM_PT_axis(bpy.types.Panel):
         if d is not None:
             box.label(text="Direction: " + ", ".join(f"{x:.3f}" for x in d))
         box.label(text=f"Axis: {axis_empty_name(obj)}", icon="EMPTY_SINGLE_ARROW")
-        if SUPPORT_NAME in obj.vertex_groups:
-            box.label(text=f"Support: group and colours '{SUPPORT_NAME}'", icon="GROUP_VERTEX")
+        if SUPPORT_GROUP in obj.vertex_groups:
+            box.label(text=f"Support weights: '{SUPPORT_GROUP}'", icon="GROUP_VERTEX")
+        if SUPPORT_COLORS in obj.data.attributes:
+            box.label(text=f"Support colours: '{SUPPORT_COLORS}'", icon="GROUP_VCOL")
 
 
 classes = (AXISYM_PT_axis,)

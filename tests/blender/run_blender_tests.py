@@ -200,7 +200,7 @@ def support_weights(obj):
 def support_colours(obj):
     import numpy as np
 
-    attr = obj.data.attributes["axisym_support"]
+    attr = obj.data.attributes["axisym_support_color"]
     colours = np.empty(4 * len(attr.data), dtype=np.float32)
     attr.data.foreach_get("color", colours)
     return colours.reshape(-1, 4)
@@ -243,6 +243,13 @@ def test_installed(session):
     check(not (site[0] / "numpy").exists(), "numpy was bundled")
     check(hasattr(bpy.types, "AXISYM_PT_axis"), "the panel is not registered")
     check(bpy.types.AXISYM_PT_axis.bl_category == "AxiSym", "the panel is not in the AxiSym tab")
+    # The panel draws only with a screen; its icon names can be checked here.
+    import re
+
+    icons = bpy.types.UILayout.bl_rna.functions["label"].parameters["icon"].enum_items.keys()
+    source = Path(sys.modules[MODULE + ".axisym_addon.panel"].__file__).read_text()
+    used = set(re.findall(r'icon="([A-Z_0-9]+)"', source))
+    check(used and used <= set(icons), f"unknown icons in the panel: {used - set(icons)}")
 
 
 def test_detect_and_update(session):
@@ -281,12 +288,14 @@ def test_detect_and_update(session):
           "axisym_point is not on the Empty's axis")
     check(0.0 <= obj["axisym_confidence"] <= 1.0, "axisym_confidence is not in [0, 1]")
 
-    attr = obj.data.attributes.get("axisym_support")
-    check(attr is not None, "no attribute 'axisym_support'")
+    attr = obj.data.attributes.get("axisym_support_color")
+    check(attr is not None, "no attribute 'axisym_support_color'")
     check((attr.domain, attr.data_type) == ("POINT", "FLOAT_COLOR"),
           f"the attribute is {attr.domain} {attr.data_type}, not POINT FLOAT_COLOR")
     check(len(attr.data) == len(V), "the attribute does not hold one value per vertex")
-    check(obj.data.color_attributes.active_color.name == "axisym_support",
+    check(attr.name not in obj.vertex_groups,
+          "the colours share the group's name (materials would read the weights)")
+    check(obj.data.color_attributes.active_color.name == "axisym_support_color",
           "the support is not the active colour attribute")
     weights = support_weights(obj)
     check(not np.isnan(weights).any(), "some vertices are missing from the group")

@@ -1,0 +1,150 @@
+"""Render the README picture: a broken pot after "Detect axis", headless with Cycles on the CPU.
+
+The add-on is loaded from the source tree, run on a generated broken vase
+with a handle, and the result rendered: the support heat map (blue = no
+support, red = full support) and the detected axis drawn as an arrow (an
+Empty does not render, so the arrow is a thin mesh along it).
+
+Usage: python scripts/render_picture.py [--output docs/detect.png] [--samples 48]
+"""
+
+import argparse
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # the generator, imported as core (this script is not shipped)
+
+from core.synthetic import break_pot, make_pot  # noqa: E402
+
+
+def load_addon():
+    """Import the extension package from the source tree and register it."""
+    spec = importlib.util.spec_from_file_location(
+        "axisym", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["axisym"] = module
+    spec.loader.exec_module(module)
+    module.register()
+    return module
+
+
+def add_pot(seed):
+    rng = np.random.default_rng(seed)
+    pot = make_pot("vase", rng=rng, n_vertices=20000, handles=1)
+    pot = break_pot(pot, fragments=1, size=0.25, rng=rng)
+    mesh = bpy.data.meshes.new("vase")
+    mesh.from_pydata(pot.V.tolist(), [], pot.F.tolist())
+    mesh.shade_smooth()
+    obj = bpy.data.objects.new("vase", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    # Stand the pot up (its axis is +Y, Blender's up is +Z) and tilt it a little.
+    obj.matrix_world = Matrix.Rotation(math.radians(12), 4, "Y") @ Matrix.Rotation(
+        math.radians(90), 4, "X")
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    return obj
+
+
+def heat_map_material():
+    mat = bpy.data.materials.new("support heat map")
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = nodes["Principled BSDF"]
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_name = "axisym_support_color"
+    links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    bsdf.inputs["Roughness"].default_value = 0.55
+    return mat
+
+
+def add_axis_arrow(empty, length, radius):
+    """A thin cylinder with a cone tip along the Empty's +Z, centred on its location."""
+    mat = bpy.data.materials.new("axis")
+    mat.diffuse_color = (0.02, 0.02, 0.02, 1.0)
+    mat.use_nodes = True
+    mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (
+        0.02, 0.02, 0.02, 1.0)
+    frame = empty.matrix_world.normalized()
+    bpy.ops.mesh.primitive_cylinder_add(radius=radius, depth=length, vertices=24)
+    shaft = bpy.context.active_object
+    shaft.matrix_world = frame
+    bpy.ops.mesh.primitive_cone_add(radius1=3 * radius, depth=8 * radius, vertices=24)
+    tip = bpy.context.active_object
+    tip.matrix_world = frame @ Matrix.Translation((0, 0, length / 2 + 4 * radius))
+    for part in (shaft, tip):
+        part.data.materials.append(mat)
+
+
+def set_up_camera_and_light(obj):
+    corners = [obj.matrix_world @ Vector(c) for c in obj.bound_box]
+    centre = sum(corners, Vector()) / 8
+    diag = (corners[6] - corners[0]).length
+    target = bpy.data.objects.new("target", None)
+    target.location = centre
+    bpy.context.scene.collection.objects.link(target)
+    cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
+    cam.location = centre + Vector((1.0, -1.55, 0.55)).normalized() * 2.1 * diag
+    cam.data.lens = 50
+    cam.constraints.new("TRACK_TO").target = target
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+    sun = bpy.data.objects.new("sun", bpy.data.lights.new("sun", "SUN"))
+    sun.data.energy = 3.0
+    sun.rotation_euler = (math.radians(40), math.radians(15), math.radians(-30))
+    bpy.context.scene.collection.objects.link(sun)
+    world = bpy.data.worlds.new("studio")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.9, 0.9, 0.92, 1)
+    world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.8
+    bpy.context.scene.world = world
+
+
+def render(path, samples):
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = samples
+    scene.cycles.use_denoising = True
+    scene.render.resolution_x, scene.render.resolution_y = 800, 800
+    scene.render.resolution_percentage = 100
+    scene.render.threads_mode = "FIXED"
+    scene.render.threads = 2
+    scene.view_settings.view_transform = "Standard"
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=ROOT / "docs" / "detect.png")
+    parser.add_argument("--samples", type=int, default=48)
+    parser.add_argument("--seed", type=int, default=4)
+    args = parser.parse_args()
+    bpy.ops.wm.read_homefile(use_empty=True)
+    addon = load_addon()
+    try:
+        obj = add_pot(args.seed)
+        bpy.ops.axisym.detect_axis()
+        obj.data.materials.append(heat_map_material())
+        empty = bpy.data.objects[f"{obj.name}_axis"]
+        corners = [obj.matrix_world @ Vector(c) for c in obj.bound_box]
+        diag = (corners[6] - corners[0]).length
+        add_axis_arrow(empty, 1.25 * diag, 0.004 * diag)
+        set_up_camera_and_light(obj)
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        render(args.output.resolve(), args.samples)
+        print(f"wrote {args.output}")
+    finally:
+        addon.unregister()
+
+
+if __name__ == "__main__":
+    main()
