@@ -38,9 +38,14 @@ def load_addon():
 def add_pot(seed):
     rng = np.random.default_rng(seed)
     pot = make_pot("vase", rng=rng, n_vertices=20000, handles=1)
-    pot = break_pot(pot, fragments=1, size=0.25, rng=rng)
+    pot = break_pot(pot, fragments=1, size=0.2, rng=rng)
+    # Turn the pot about its axis (+Y) so that the handle faces +X, in side view.
+    handle = pot.V[pot.handle].mean(axis=0)
+    turn = math.atan2(handle[2], handle[0])
+    c, s = math.cos(turn), math.sin(turn)
+    V = pot.V @ np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]).T
     mesh = bpy.data.meshes.new("vase")
-    mesh.from_pydata(pot.V.tolist(), [], pot.F.tolist())
+    mesh.from_pydata(V.tolist(), [], pot.F.tolist())
     mesh.shade_smooth()
     obj = bpy.data.objects.new("vase", mesh)
     bpy.context.scene.collection.objects.link(obj)
@@ -90,7 +95,7 @@ def set_up_camera_and_light(obj):
     target.location = centre
     bpy.context.scene.collection.objects.link(target)
     cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
-    cam.location = centre + Vector((1.0, -1.55, 0.55)).normalized() * 2.1 * diag
+    cam.location = centre + Vector((0.55, -1.6, 0.6)).normalized() * 1.55 * diag
     cam.data.lens = 50
     cam.constraints.new("TRACK_TO").target = target
     bpy.context.scene.collection.objects.link(cam)
@@ -106,13 +111,13 @@ def set_up_camera_and_light(obj):
     bpy.context.scene.world = world
 
 
-def render(path, samples):
+def render(path, samples, size):
     scene = bpy.context.scene
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
     scene.cycles.samples = samples
     scene.cycles.use_denoising = True
-    scene.render.resolution_x, scene.render.resolution_y = 800, 800
+    scene.render.resolution_x, scene.render.resolution_y = size, size
     scene.render.resolution_percentage = 100
     scene.render.threads_mode = "FIXED"
     scene.render.threads = 2
@@ -126,7 +131,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "detect.png")
     parser.add_argument("--samples", type=int, default=48)
-    parser.add_argument("--seed", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=6)
+    parser.add_argument("--size", type=int, default=720, help="image width and height")
     args = parser.parse_args()
     bpy.ops.wm.read_homefile(use_empty=True)
     addon = load_addon()
@@ -137,10 +143,10 @@ def main():
         empty = bpy.data.objects[f"{obj.name}_axis"]
         corners = [obj.matrix_world @ Vector(c) for c in obj.bound_box]
         diag = (corners[6] - corners[0]).length
-        add_axis_arrow(empty, 1.25 * diag, 0.004 * diag)
+        add_axis_arrow(empty, 1.1 * diag, 0.004 * diag)
         set_up_camera_and_light(obj)
         args.output.parent.mkdir(parents=True, exist_ok=True)
-        render(args.output.resolve(), args.samples)
+        render(args.output.resolve(), args.samples, args.size)
         print(f"wrote {args.output}")
     finally:
         addon.unregister()
