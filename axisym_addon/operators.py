@@ -74,40 +74,37 @@ def find_axis_empty(obj):
     return found
 
 
-def evaluated_world_mesh(context, obj):
-    """World-space V (n, 3) and triangles F (m, 3) of `obj` with its modifiers applied."""
-    obj_eval = obj.evaluated_get(context.evaluated_depsgraph_get())
-    mesh = obj_eval.to_mesh()
-    try:
-        V = np.empty(3 * len(mesh.vertices), dtype=np.float64)
-        mesh.vertices.foreach_get("co", V)
-        mesh.calc_loop_triangles()
-        F = np.empty(3 * len(mesh.loop_triangles), dtype=np.int64)
-        mesh.loop_triangles.foreach_get("vertices", F)
-        matrix = np.array(obj_eval.matrix_world)
-    finally:
-        obj_eval.to_mesh_clear()
-    return helpers.to_world(V.reshape(-1, 3), matrix), F.reshape(-1, 3)
-
-
-def own_world_mesh(obj):
-    """World positions (n, 3) and triangles (m, 3) of the object's own mesh (no modifiers)."""
-    mesh = obj.data
+def _world_arrays(mesh, matrix):
+    """World positions (n, 3) and triangles (m, 3) of a Blender mesh under `matrix`."""
     V = np.empty(3 * len(mesh.vertices), dtype=np.float64)
     mesh.vertices.foreach_get("co", V)
     mesh.calc_loop_triangles()
     F = np.empty(3 * len(mesh.loop_triangles), dtype=np.int64)
     mesh.loop_triangles.foreach_get("vertices", F)
-    return helpers.to_world(V.reshape(-1, 3), np.array(obj.matrix_world)), F.reshape(-1, 3)
+    return helpers.to_world(V.reshape(-1, 3), np.array(matrix)), F.reshape(-1, 3)
 
 
-def support_mesh(context, obj, evaluated=None):
+def evaluated_world_mesh(context, obj):
+    """World-space V (n, 3) and triangles F (m, 3) of `obj` with its modifiers applied."""
+    obj_eval = obj.evaluated_get(context.evaluated_depsgraph_get())
+    try:
+        return _world_arrays(obj_eval.to_mesh(), obj_eval.matrix_world)
+    finally:
+        obj_eval.to_mesh_clear()
+
+
+def own_world_mesh(obj):
+    """World V (n, 3) and F (m, 3) of the object's own mesh, without its modifiers."""
+    return _world_arrays(obj.data, obj.matrix_world)
+
+
+def support_mesh(context, obj):
     """World mesh (V, F) with one vertex per vertex of `obj`, to measure the support on.
 
     The evaluated mesh when the modifiers keep the vertices (a deform);
     otherwise the object's own mesh, since the support is stored on its vertices.
     """
-    V, F = evaluated if evaluated is not None else evaluated_world_mesh(context, obj)
+    V, F = evaluated_world_mesh(context, obj)
     return (V, F) if len(V) == len(obj.data.vertices) else own_world_mesh(obj)
 
 

@@ -376,6 +376,16 @@ def test_modifiers_and_undo(session):
           "the support is not stored on every vertex of the object")
     check(weights[handle].mean() < 0.5 * weights[~handle].mean(),
           "the handle's support is not low on the undecimated vertices")
+    # Switching the method (as in the redo panel) loads that method's parameters.
+    from core.detect import METHODS
+
+    last = bpy.context.window_manager.operator_properties_last("axisym.detect_axis")
+    last.method = "PAPER"
+    check(abs(last.axial_alpha - METHODS["paper"]["axial_alpha"]) < 1e-6,
+          "choosing the paper's method did not load its parameters")
+    last.method = "DEFAULT"
+    check(abs(last.axial_alpha - METHODS["default"]["axial_alpha"]) < 1e-6,
+          "choosing the default method did not load its parameters")
     for op in (bpy.types.AXISYM_OT_detect_axis, bpy.types.AXISYM_OT_update_support,
                bpy.types.AXISYM_OT_paint_support):
         check({"REGISTER", "UNDO"} <= set(op.bl_options), f"{op.bl_idname} does not push undo")
