@@ -246,7 +246,7 @@ class AxisDetector:
             return self._no_axis(
                 "no consistent group of circles: the surface shows no axial symmetry", **result)
 
-        axis = axis_from_circles(group).anchored(self.bbox_centre)
+        consensus = axis = axis_from_circles(group).anchored(self.bbox_centre)
         support_args = dict(lam=params["support_lambda"], measure=params["support_measure"],
                             threshold=params["support_threshold"])
         areas = self._support_helper(**support_args).weights
@@ -264,6 +264,13 @@ class AxisDetector:
             lap("refinement")
 
         fit = axis_fit(V, self.normals, areas, axis, scale=diag)
+        if params["refine_axis"]:
+            # A local fit on a nearly degenerate surface can wander; keep the
+            # consensus axis unless the refined one explains the normals as well.
+            before = axis_fit(V, self.normals, areas, consensus, scale=diag)
+            if fit.consistency < before.consistency - 0.02:
+                axis, fit = consensus, before
+                result["notes"].append("axis refinement rejected: it explained the surface worse")
         _, sphere_spread = sphere_likeness(V, self.normals, areas, scale=diag)
         confidence = confidence_from_consistency(fit.consistency)
         lap("confidence")

@@ -1,13 +1,13 @@
 """Refinement of an axis on its symmetric support, and how well an axis explains a surface.
 
 Every normal line of a surface of revolution meets the axis, so each normal
-lies in the meridian plane spanned by the axis and the point. The moment
-residual n . (a x (p - c)) (Pottmann & Randrup's line-complex condition,
-which grows with the distance from the axis and so gives far points the
-leverage they deserve on the direction) is minimised with a robust loss over
-the supporting vertices, starting from the consensus axis of the circles.
-This is not in the paper: its axis is the plain mean of the clustered
-circles, which carries their sampling noise.
+lies in the meridian plane spanned by the axis and the point. The sine of
+the angle between a normal and its meridian plane is minimised with a robust
+loss over the supporting vertices, starting from the consensus axis of the
+circles. This is not in the paper: its axis is the plain mean of the
+clustered circles, which carries their sampling noise. (Pottmann & Randrup's
+moment residual n . (a x (p - c)) was tried first: weighting by the radius
+let near-spherical bowls drift by tens of degrees.)
 """
 
 from __future__ import annotations
@@ -21,6 +21,9 @@ from scipy.optimize import least_squares
 from .axis import Axis
 
 MERIDIAN_TOLERANCE_DEG = 10.0
+# Points nearer the axis than this fraction of the diagonal have no usable
+# meridian plane.
+NEAR_AXIS = 0.02
 
 
 def vertex_normals(V, F):
@@ -30,8 +33,14 @@ def vertex_normals(V, F):
     return N
 
 
-def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=2e-3, rng=None):
+def refine_axis(V, N, axis, weights, *, scale, max_points=40000,
+                loss_scale=np.sin(np.radians(3.0)), rng=None):
     """Robust least-squares refinement of `axis` from points and normals.
+
+    The residual of a point is the sine of the angle between its normal and
+    its meridian plane, n . t, with t the unit tangent of the point's circle;
+    this is the quantity `axis_fit` scores, so refinement and confidence
+    agree on what a better axis is.
 
     Parameters
     ----------
@@ -48,8 +57,8 @@ def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=2e-3
     max_points : int
         Points used at most (a weighted random subset above that).
     loss_scale : float
-        Residual size, as a fraction of `scale`, above which the soft-L1
-        loss stops growing quadratically (outliers: handles, breaks).
+        Residual (a sine) above which the soft-L1 loss stops growing
+        quadratically, so that handles and breaks weigh little.
     rng : None, int or numpy.random.Generator
 
     Returns
@@ -57,7 +66,7 @@ def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=2e-3
     Axis
     """
     rng = np.random.default_rng(rng)
-    w = np.asarray(weights, dtype=float)
+    w = np.asarray(weights, dtype=float) * (axis.distance_to_points(V) > NEAR_AXIS * scale)
     idx = np.flatnonzero(w > 0)
     if len(idx) < 10:
         return axis
@@ -81,7 +90,9 @@ def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=2e-3
 
     def residuals(x):
         a, c = line(x)
-        return sw * np.einsum("ij,ij->i", Nn, np.cross(a, P - c))
+        t = np.cross(a, P - c)
+        t /= np.maximum(np.linalg.norm(t, axis=1), NEAR_AXIS / 2)[:, None]
+        return sw * np.einsum("ij,ij->i", Nn, t)
 
     fit = least_squares(residuals, np.zeros(4), loss="soft_l1", f_scale=loss_scale,
                         x_scale=np.array([0.05, 0.05, 0.05, 0.05]))
@@ -129,7 +140,7 @@ def axis_fit(V, N, areas, axis, *, scale, tolerance_deg=MERIDIAN_TOLERANCE_DEG):
     d = V - axis.point
     t = np.cross(axis.direction, d)
     radius = np.linalg.norm(t, axis=1)
-    near_axis = radius < 0.02 * scale
+    near_axis = radius < NEAR_AXIS * scale
     t = t / np.where(near_axis, 1.0, radius)[:, None]
     sin_meridian = np.abs(np.einsum("ij,ij->i", N, t))
     # Normals along the axis say nothing about where the axis is.
