@@ -24,6 +24,8 @@ MERIDIAN_TOLERANCE_DEG = 10.0
 # Points nearer the axis than this fraction of the diagonal have no usable
 # meridian plane.
 NEAR_AXIS = 0.02
+# Meridian-angle residual (a sine: 3 degrees) beyond which a point counts as an outlier.
+LOSS_SCALE = float(np.sin(np.radians(3.0)))
 
 
 def vertex_normals(V, F):
@@ -33,8 +35,8 @@ def vertex_normals(V, F):
     return N
 
 
-def refine_axis(V, N, axis, weights, *, scale, max_points=40000,
-                loss_scale=np.sin(np.radians(3.0)), rng=None):
+def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=LOSS_SCALE,
+                rng=None):
     """Robust least-squares refinement of `axis` from points and normals.
 
     The residual of a point is the sine of the angle between its normal and
