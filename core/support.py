@@ -10,11 +10,14 @@ Counts depend on the sampling density and on how much of the vessel
 survives, so the default measure is the circle's *angular coverage*: the
 fraction of the 360 degrees at which the mesh passes within lambda of the
 circle. A handle covers a few degrees of its circle, a wall covers as much
-as the break left. Coverage is divided by a reference, the area-weighted
-90th percentile over the mesh (how much of a full turn the scan has at
-best), so that a quarter of a pot still scores 1 on its body, and clipped
-to [0, 1]. The mask is `values >= threshold` (default 0.5: a vertex whose
-circle is covered at least half as well as the best-covered circles).
+as the break left at its height. Coverage is therefore compared with the
+best coverage at the same height (within lambda), floored at half the
+mesh-wide reference (the area-weighted 90th percentile) so that a handle
+rising above the rim is not its own yardstick; a quarter of a pot still
+scores 1 on its body. Values are clipped to [0, 1]; the mask is
+`values >= threshold` (default 0.5).
+
+The paper's count is normalised by the mesh-wide reference alone.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ class SupportResult:
         Raw angular coverage of each vertex' circle (fraction of 360 degrees),
         or the raw neighbour count for the paper's measure.
     reference : float
-        The coverage (or count) that maps to support 1.
+        The mesh-wide reference coverage (or count).
     fraction : float
         Area fraction of the mesh inside the mask.
     """
@@ -124,10 +127,16 @@ class SymmetricSupport:
             occupied[ri, hi, ti] = True
             occupied = ndi.maximum_filter(occupied, footprint=disc[:, :, None], mode="constant")
             occupied = _close_angular_gaps(occupied, cell, self.edge)
-            raw = occupied.mean(axis=2)[ri[:n], hi[:n]]
+            grid = occupied.mean(axis=2)
+            raw = grid[ri[:n], hi[:n]]
         w = self.weights
         reference = float(_weighted_percentile(raw, w, REFERENCE_PERCENTILE))
-        values = np.clip(raw / reference, 0, 1) if reference > 0 else np.zeros(n)
+        if self.measure == "coverage":
+            best_at_height = ndi.maximum_filter1d(grid.max(axis=0), size=5, mode="nearest")
+            scale = np.maximum(best_at_height[hi[:n]], 0.5 * reference)
+        else:
+            scale = np.full(n, reference)
+        values = np.clip(raw / np.where(scale > 0, scale, 1.0), 0, 1) * (scale > 0)
         mask = values >= self.threshold
         fraction = float(w[mask].sum() / w.sum())
         return SupportResult(values, mask, self.threshold, raw, reference, fraction)

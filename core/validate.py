@@ -124,12 +124,12 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
 
     # Merge coincident vertices first: it turns split seams into shared edges
     # and exposes faces that collapse to an edge or a point.
+    vertex_map = np.arange(n_input)
     SV, _, SVJ, SF = igl.remove_duplicate_vertices(V, F, merge_tolerance * diag)
-    SVJ = np.asarray(SVJ).ravel()
     if len(SV) < len(V):
         notes.append(f"merged {len(V) - len(SV)} duplicate vertices")
-    V, F = np.asarray(SV, dtype=float), np.asarray(SF, dtype=np.int64)
-    vertex_map = SVJ.astype(np.int64)
+        V, F = np.asarray(SV, dtype=float), np.asarray(SF, dtype=np.int64)
+        vertex_map = np.asarray(SVJ, dtype=np.int64).ravel()
 
     collapsed = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
     area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)

@@ -1,0 +1,53 @@
+"""Shared test meshes with known answers (shapes with and without axial symmetry)."""
+
+import igl
+import numpy as np
+import pytest
+
+from core import synthetic
+
+
+def box_mesh(size=(1.0, 1.0, 1.0), subdivisions=4):
+    """A closed box, each face split into a regular triangle grid."""
+    V = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    for _ in range(subdivisions):
+        V, F = igl.upsample(V, F)
+    return (V - 0.5) * np.asarray(size), F
+
+
+def sphere_mesh(subdivisions=4, radius=1.0):
+    V, F = igl.icosahedron()
+    for _ in range(subdivisions):
+        V, F = igl.upsample(V, F)
+    return radius * V / np.linalg.norm(V, axis=1)[:, None], F
+
+
+def blob_mesh(seed=0):
+    """A lumpy, anisotropic closed surface with no axial symmetry."""
+    V, F = sphere_mesh(4)
+    k = np.random.default_rng(seed).normal(size=(6, 3))
+    r = 1 + 0.25 * np.tanh(np.sin(V @ k.T * 2).sum(axis=1) / 2)
+    return V * r[:, None] * np.array([1.0, 0.7, 1.3]), F
+
+
+def broken_pot(keep, seed, *, kind="vase", n_vertices=12000, handles=1, bumps=0, noise=0.1):
+    """A posed pot with handles, a break and (keep < 1) a cut: its truth is `pot.axis`."""
+    rng = np.random.default_rng(seed)
+    pot = synthetic.make_pot(kind, rng=rng, n_vertices=n_vertices, handles=handles, bumps=bumps)
+    if keep < 1:
+        pot = synthetic.cut_pot(pot, keep=keep, rng=rng)
+    pot = synthetic.break_pot(pot, fragments=1, size=0.12, rng=rng)
+    if noise:
+        pot = synthetic.add_noise(pot, noise, rng=rng)
+    return synthetic.random_pose(pot, rng=rng)
+
+
+def diagonal(V):
+    return float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+
+
+@pytest.fixture(scope="session")
+def half_pot():
+    return broken_pot(0.5, seed=11)

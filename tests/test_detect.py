@@ -1,0 +1,100 @@
+import json
+
+import numpy as np
+import pytest
+from conftest import blob_mesh, box_mesh, broken_pot, diagonal, sphere_mesh
+
+from core.detect import DEFAULT_PARAMETERS, PAPER_PARAMETERS, detect_axis, resolve_parameters
+from core.progress import Cancelled
+
+
+@pytest.mark.parametrize("keep, seed, kind", [(1.0, 1, "vase"), (0.5, 2, "jar"), (0.5, 3, "bowl"),
+                                              (0.25, 4, "bottle"), (0.25, 5, "vase")])
+def test_axis_of_broken_pots_with_handles(keep, seed, kind):
+    pot = broken_pot(keep, seed=seed, kind=kind)
+    result = detect_axis(pot.V, pot.F, rng=0)
+    assert result.axis is not None, result.reason
+    diag = diagonal(pot.V)
+    assert result.axis.angle_to(pot.axis) < 2.0
+    assert result.axis.offset_to(pot.axis, pot.V.mean(axis=0)) < 0.01 * diag
+    assert result.confidence > 0.5
+    assert result.support.shape == (len(pot.V),)
+    if pot.handle.any():
+        assert result.support[pot.handle].mean() < 0.5 * result.support[~pot.handle].mean()
+
+
+def test_same_seed_same_answer(half_pot):
+    a = detect_axis(half_pot.V, half_pot.F, rng=7)
+    b = detect_axis(half_pot.V, half_pot.F, rng=7)
+    assert np.array_equal(a.axis.direction, b.axis.direction)
+    assert np.array_equal(a.axis.point, b.axis.point)
+    assert np.array_equal(a.support, b.support)
+
+
+def test_paper_method_runs_its_own_parameters(half_pot):
+    result = detect_axis(half_pot.V, half_pot.F, method="paper", rng=0,
+                         descriptor_options={"eigenpairs": 60})
+    assert result.parameters["method"] == "paper"
+    assert result.parameters["refine_axis"] is False
+    assert result.parameters["support_measure"] == "count"
+    assert result.axis is not None
+    # The paper's pipeline is less precise but must find the same axis.
+    assert result.axis.angle_to(half_pot.axis) < 10
+
+
+@pytest.mark.parametrize("name, mesh", [("box", box_mesh()), ("slab", box_mesh((1, 0.08, 1.4))),
+                                        ("sphere", sphere_mesh(4)), ("blob", blob_mesh(0)),
+                                        ("blob2", blob_mesh(3))])
+def test_no_axis_without_axial_symmetry(name, mesh):
+    V, F = mesh
+    result = detect_axis(V, F, rng=0)
+    assert result.axis is None, f"{name}: confident axis on a non-symmetric shape"
+    assert isinstance(result.reason, str) and result.reason
+    assert result.confidence < 0.5
+    assert not result.support_mask.any()
+    doc = result.to_json()
+    assert doc["axis"] is None and doc["reason"] == result.reason
+
+
+def test_unreferenced_and_duplicate_vertices_keep_the_input_indexing(half_pot):
+    V = np.vstack([half_pot.V, [[100.0, 100.0, 100.0]]])
+    result = detect_axis(V, half_pot.F, rng=0)
+    assert result.support.shape == (len(V),) and result.support[-1] == 0
+    assert any("no face uses" in note for note in result.notes)
+
+
+def test_progress_and_cancel(half_pot):
+    seen = []
+    detect_axis(half_pot.V, half_pot.F, rng=0, progress=lambda f, m: seen.append(f))
+    assert seen[0] == 0 and seen[-1] == 1 and seen == sorted(seen)
+
+    def cancel(fraction, message):
+        if fraction > 0.5:
+            raise Cancelled
+
+    with pytest.raises(Cancelled):
+        detect_axis(half_pot.V, half_pot.F, rng=0, progress=cancel)
+
+
+def test_json_document_is_the_contract(half_pot):
+    doc = json.loads(json.dumps(detect_axis(half_pot.V, half_pot.F, rng=0).to_json()))
+    assert set(doc) >= {"axis", "reason", "confidence", "support", "mesh", "timings", "parameters"}
+    assert np.linalg.norm(doc["axis"]["direction"]) == pytest.approx(1)
+    assert doc["mesh"] == {"vertices": len(half_pot.V), "faces": len(half_pot.F)}
+    assert set(doc["support"]) == {"fraction", "threshold"}
+
+
+def test_parameters():
+    assert resolve_parameters("paper") == PAPER_PARAMETERS
+    assert resolve_parameters(k=50)["k"] == 50 and DEFAULT_PARAMETERS["k"] == 200
+    with pytest.raises(ValueError, match="unknown parameter"):
+        resolve_parameters(wobble=1)
+    with pytest.raises(ValueError, match="unknown method"):
+        resolve_parameters("magic")
+    with pytest.raises(ValueError):
+        resolve_parameters(samples=2)
+
+
+def test_bad_mesh_is_a_value_error():
+    with pytest.raises(ValueError, match="point clouds"):
+        detect_axis(np.random.default_rng(0).random((500, 3)), np.zeros((0, 3), int))

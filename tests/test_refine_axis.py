@@ -1,0 +1,50 @@
+import numpy as np
+from conftest import blob_mesh, box_mesh, broken_pot, diagonal, sphere_mesh
+
+from core.axis import Axis
+from core.refine_axis import axis_fit, refine_axis, sphere_likeness, vertex_normals
+from core.support import symmetric_support
+
+
+def _areas(V, F):
+    import igl
+
+    return igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI).diagonal()
+
+
+def test_refinement_recovers_a_perturbed_axis():
+    pot = broken_pot(0.5, seed=21)
+    V, F = pot.V, pot.F
+    N = vertex_normals(V, F)
+    diag = diagonal(V)
+    d = pot.axis.direction
+    e = np.cross(d, [1, 0, 0])
+    e /= np.linalg.norm(e)
+    start = Axis(d + np.tan(np.radians(4)) * e, pot.axis.point + 0.02 * diag * e)
+    assert start.angle_to(pot.axis) > 3.9
+    support = symmetric_support(V, start, F=F)
+    refined = refine_axis(V, N, start, support.values * _areas(V, F), scale=diag, rng=0)
+    assert refined.angle_to(pot.axis) < 0.5
+    assert refined.offset_to(pot.axis, V.mean(axis=0)) < 0.005 * diag
+
+
+def test_consistency_separates_pots_from_other_shapes():
+    pot = broken_pot(0.5, seed=22)
+    fit = axis_fit(pot.V, vertex_normals(pot.V, pot.F), _areas(pot.V, pot.F), pot.axis,
+                   scale=diagonal(pot.V))
+    assert fit.consistency > 0.85 and fit.informative > 0.5
+    for V, F in (box_mesh(), blob_mesh()):
+        fit = axis_fit(V, vertex_normals(V, F), _areas(V, F), Axis([0, 1, 0], [0, 0, 0]),
+                       scale=diagonal(V))
+        assert fit.consistency < 0.5
+
+
+def test_sphere_likeness():
+    V, F = sphere_mesh(4, radius=2.0)
+    centre, spread = sphere_likeness(V + 1.0, vertex_normals(V, F), _areas(V, F),
+                                     scale=diagonal(V))
+    assert spread < 1e-3 and np.allclose(centre, 1.0, atol=1e-3)
+    pot = broken_pot(1.0, seed=23)
+    _, spread = sphere_likeness(pot.V, vertex_normals(pot.V, pot.F), _areas(pot.V, pot.F),
+                                scale=diagonal(pot.V))
+    assert spread > 0.01
