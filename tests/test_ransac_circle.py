@@ -44,9 +44,10 @@ def test_ransac_recovers_arcs_among_outliers():
     refined = ransac_circles(X, Q, 0.01, refine=True, rng=1)
     for circles in (plain, refined):
         assert circles.valid.all()
-        errors = [np.degrees(np.arccos(min(1, abs(n @ t[1])))) for n, t in zip(circles.normals, truth, strict=True)]
+        pairs = list(zip(circles.normals, circles.centers, truth, strict=True))
+        errors = [np.degrees(np.arccos(min(1, abs(n @ t[1])))) for n, _, t in pairs]
         assert np.median(errors) < (2.0 if circles is plain else 0.5)
-        assert all(np.linalg.norm(c - t[0]) < 0.05 for c, t in zip(circles.centers, truth, strict=True))
+        assert all(np.linalg.norm(c - t[0]) < 0.05 for _, c, t in pairs)
     # Refinement keeps at least the votes RANSAC had.
     assert np.all(refined.inliers >= plain.inliers)
 
@@ -54,7 +55,7 @@ def test_ransac_recovers_arcs_among_outliers():
 def test_lsq_circle_and_degenerate_sets():
     rng = np.random.default_rng(3)
     P = arc_points(rng, np.array([1.0, 2, 3]), np.array([0, 1.0, 1]), 2.0, 100, span=np.pi / 3)
-    c, r, n, ok = fit_circle_lsq(P)
+    c, r, _, ok = fit_circle_lsq(P)
     assert ok and np.allclose(c, [1, 2, 3], atol=1e-8) and r == pytest.approx(2)
     assert not fit_circle_lsq(np.outer(np.arange(10.0), [1, 1, 0]))[3]
     with pytest.raises(ValueError):
