@@ -1,0 +1,347 @@
+"""Axis of revolution from surface normals: the classical line-complex fit.
+
+Every surface normal of a surface of revolution meets the axis (Pottmann and
+Randrup 1998, "Rotational and helical surface approximation for reverse
+engineering"). In Plücker coordinates a normal line is (n, x × n) and the
+normals of a helical surface belong to a linear line complex C = (c, c̄):
+c̄ · n + c · (x × n) = 0. The least-squares complex under |c| = 1 is the
+smallest generalised eigenvector of the 6 × 6 moment matrix; its axis is
+the axis of revolution (its pitch, ideally 0, is reported).
+
+Handles, knobs and broken edges carry normals that miss the axis. The fit is
+made robust by MSAC over random small sets of normals followed by iterative
+reweighting (Tukey's biweight on the residual, scale from the median absolute
+residual), so the trimmed fit describes the symmetric body only.
+
+Also here: `pca_axis`, the area-weighted principal axis, the crudest baseline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import igl
+import numpy as np
+
+from .axis import Axis
+from .validate import validate_mesh, validate_points
+
+TUKEY_C = 4.685  # 95 % efficiency under Gaussian residuals
+MAD_TO_SIGMA = 1.4826
+PROBE_SIZE = 20000
+
+
+@dataclass
+class NormalLineFit:
+    """Result of a robust line-complex fit.
+
+    Attributes
+    ----------
+    axis : Axis
+        The fitted axis of revolution.
+    pitch : float
+        Pitch of the fitted helical complex, as a fraction of the RMS distance
+        of the points from their centroid; near 0 for a surface of revolution.
+    weights : (n,) float
+        Final weight of each normal line in [0, 1] (robust weight times the
+        caller's weight, scaled to a maximum of 1); 0 marks an outlier.
+    scale : float
+        Robust residual scale, as a fraction of the RMS distance of the points
+        from their centroid (a residual is the distance of a normal line
+        from the axis times the sine of their angle).
+    iterations : int
+        Reweighting iterations done.
+    """
+
+    axis: Axis
+    pitch: float
+    weights: np.ndarray
+    scale: float
+    iterations: int
+
+
+def _solve_complex(M):
+    """Smallest line complex of moment matrices `M` (..., 6, 6) under |c| = 1.
+
+    With C = (c, c̄) and M = [[A, B], [Bᵀ, D]], minimising Cᵀ M C over c̄ gives
+    c̄ = -D⁺ Bᵀ c; c is then the smallest eigenvector of the Schur complement
+    A - B D⁺ Bᵀ. The pseudo-inverse covers cylinders, whose normals span a
+    plane only (their pitch is then left at 0).
+
+    Returns c (..., 3), c̄ (..., 3) and the eigenvalues (..., 3), ascending.
+    """
+    A, B, D = M[..., :3, :3], M[..., :3, 3:], M[..., 3:, 3:]
+    D_pinv = np.linalg.pinv(D, rcond=1e-10, hermitian=True)
+    G = D_pinv @ np.swapaxes(B, -1, -2)
+    S = A - B @ G
+    S = 0.5 * (S + np.swapaxes(S, -1, -2))
+    evals, evecs = np.linalg.eigh(S)
+    c = evecs[..., :, 0]
+    c_bar = -np.einsum("...ij,...j->...i", G, c)
+    return c, c_bar, evals
+
+
+def _moments(P, w):
+    """Weighted moment matrix Σ w p pᵀ (6, 6) of Plücker rows `P` (n, 6)."""
+    return (P * w[:, None]).T @ P
+
+
+def fit_normal_lines(V, N, weights=None, rng=None, *, iterations=30, hypotheses=64,
+                     sample_size=8):
+    """Robustly fit the axis that the normal lines (V, N) meet.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Points on the surface.
+    N : (n, 3) float
+        Normals at the points (any length; zero rows are ignored).
+    weights : (n,) float, optional
+        Non-negative prior weight of each point (for example its area, or
+        the symmetric support found by a detector).
+    rng : None, int or numpy.random.Generator
+        Seed for the random sets of normals of the robust start.
+    iterations : int
+        Most reweighting iterations (it stops earlier once the axis settles).
+    hypotheses : int
+        Random sets of `sample_size` normal lines tried for the robust start
+        (0: start from the plain least-squares fit).
+    sample_size : int
+        Normal lines per random set.
+
+    Returns
+    -------
+    NormalLineFit
+
+    Raises
+    ------
+    ValueError
+        Shapes do not match, fewer than 6 usable normals, or the normals do
+        not determine an axis: all parallel (a plane: any perpendicular axis
+        fits) or all through one point (a sphere: any axis through its
+        centre fits).
+    """
+    V = validate_points(V)
+    N = validate_points(N, "N")
+    if len(N) != len(V):
+        raise ValueError(f"V and N must have the same length; got {len(V)} and {len(N)}")
+    w = np.ones(len(V)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+    if len(w) != len(V) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError("weights must be one finite, non-negative number per point")
+    length = np.linalg.norm(N, axis=1)
+    usable = (length > 0) & (w > 0)
+    if usable.sum() < 6:
+        raise ValueError("at least 6 points with a normal and a positive weight are needed")
+    rng = np.random.default_rng(rng)
+
+    # Work in coordinates centred on the weighted centroid and scaled to unit
+    # RMS radius, so that moments and directions are of the same magnitude.
+    Vu, Nu, wu = V[usable], N[usable] / length[usable, None], w[usable]
+    wu = wu / wu.sum()
+    centre = wu @ Vu
+    size = float(np.sqrt(wu @ np.sum((Vu - centre) ** 2, axis=1)))
+    if size == 0:
+        raise ValueError("all points coincide")
+    X = (Vu - centre) / size
+    P = np.hstack([np.cross(X, Nu), Nu])  # residual of line i: P[i] @ (c, c̄)
+
+    D = _moments(P[:, 3:], wu)
+    d_evals = np.linalg.eigvalsh(D)
+    if d_evals[1] < 1e-6 * d_evals[2]:
+        raise ValueError(
+            "the normals are all parallel (a flat surface): every perpendicular axis "
+            "fits equally well, so no axis can be found"
+        )
+
+    c, c_bar, _ = _solve_complex(_moments(P, wu))
+    best = np.concatenate([c, c_bar])
+    # Robust statistics (MSAC cost, residual scale) need no more than a
+    # random subset of the lines.
+    probe = np.sort(rng.choice(len(P), PROBE_SIZE, replace=False)) if len(P) > PROBE_SIZE else (
+        np.arange(len(P)))
+    if hypotheses > 0:
+        best = _msac_start(P, wu, best, rng, hypotheses, sample_size, probe)
+
+    robust = np.ones(len(P))
+    done = 0
+    while done < iterations:
+        done += 1
+        r = P @ best
+        scale = _robust_scale(r[probe], wu[probe])
+        u = r / (TUKEY_C * scale)
+        robust = np.where(np.abs(u) < 1, (1 - u**2) ** 2, 0.0)
+        c, c_bar, _ = _solve_complex(_moments(P, wu * robust))
+        new = np.concatenate([c, c_bar])
+        if new[:3] @ best[:3] < 0:
+            new = -new
+        change = np.linalg.norm(new - best)
+        best = new
+        if change < 1e-9:
+            break
+
+    final_w = wu * robust
+    if _meet_in_a_point(X[probe], Nu[probe], wu[probe], (P[probe] @ best)):
+        raise ValueError(
+            "the normals do not determine an axis: they meet (nearly) in one point, as on "
+            "a sphere, where every axis through the centre fits"
+        )
+    c, c_bar = best[:3], best[3:]
+    pitch = float(c @ c_bar)
+    point = centre + size * np.cross(c, c_bar)
+    out_w = np.zeros(len(V))
+    out_w[usable] = final_w
+    out_w /= out_w.max() if out_w.max() > 0 else 1.0
+    r = P[probe] @ best
+    return NormalLineFit(
+        axis=Axis(c, point),
+        pitch=pitch,
+        weights=out_w,
+        scale=_robust_scale(r, wu[probe]),
+        iterations=done,
+    )
+
+
+def _meet_in_a_point(X, N, w, r):
+    """Whether the normal lines pass about as close to one point as to the axis.
+
+    The point q nearest to all lines minimises Σ w |(I - n nᵀ)(q - x)|². On a
+    sphere it is the centre and every line passes through it, so the robust
+    scale of the distances to q is no larger than that of the axis residuals
+    `r` (on a pot it is hundreds of times larger).
+    """
+    Q = w.sum() * np.eye(3) - (N * w[:, None]).T @ N
+    along = np.einsum("ij,ij->i", N, X)
+    b = w @ X - (N * (w * along)[:, None]).sum(axis=0)
+    q = np.linalg.lstsq(Q, b, rcond=None)[0]
+    rel = q - X
+    d = np.linalg.norm(rel - N * np.einsum("ij,ij->i", rel, N)[:, None], axis=1)
+    return _robust_scale(d, w) < 3.0 * _robust_scale(r, w)
+
+
+def _robust_scale(r, w):
+    """Weighted median absolute residual, as a Gaussian sigma (never zero)."""
+    a = np.abs(r)
+    order = np.argsort(a)
+    cum = np.cumsum(w[order])
+    med = a[order][np.searchsorted(cum, 0.5 * cum[-1])]
+    return max(MAD_TO_SIGMA * float(med), 1e-12)
+
+
+def _msac_start(P, w, plain, rng, hypotheses, sample_size, probe):
+    """Best of the plain fit and fits to random small sets of lines, by MSAC cost.
+
+    The cost is evaluated on the `probe` subset of lines. The truncation
+    threshold is 2 % of the RMS radius: well above the residuals of a good
+    axis on a scanned pot, well below those of handles.
+    """
+    idx = rng.choice(len(P), size=(hypotheses, sample_size), p=w, replace=True)
+    S = P[idx]
+    c, c_bar, _ = _solve_complex(np.einsum("hki,hkj->hij", S, S))
+    candidates = np.vstack([plain, np.hstack([c, c_bar])])
+    threshold = 0.02
+    r = P[probe] @ candidates.T
+    cost = w[probe] @ np.minimum(r**2, threshold**2)
+    return candidates[int(np.argmin(cost))]
+
+
+def normal_line_axis(V, N, weights=None, rng=None, iterations=30):
+    """Axis of revolution met by the normal lines (V, N), robust to outliers.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Points on the surface.
+    N : (n, 3) float
+        Normals at the points.
+    weights : (n,) float, optional
+        Non-negative prior weights (area, symmetric support).
+    rng : None, int or numpy.random.Generator
+    iterations : int
+        Most reweighting iterations.
+
+    Returns
+    -------
+    Axis
+
+    Raises
+    ------
+    ValueError
+        See `fit_normal_lines`.
+    """
+    return fit_normal_lines(V, N, weights, rng, iterations=iterations).axis
+
+
+def vertex_normals_and_areas(V, F):
+    """Area-weighted vertex normals (n, 3) and vertex areas (n,) (a third of each face)."""
+    N = igl.per_vertex_normals(
+        V, F, igl.PerVertexNormalsWeightingType.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA
+    )
+    area = np.bincount(F.ravel(), weights=np.repeat(igl.doublearea(V, F) / 6.0, 3),
+                       minlength=len(V))
+    return np.nan_to_num(N), area
+
+
+def normal_line_axis_mesh(V, F, weights=None, rng=None, iterations=30):
+    """Robust normal-line axis of a triangle mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    weights : (n,) float, optional
+        Non-negative per-vertex weights (e.g. the symmetric support); they
+        multiply each vertex's area.
+    rng : None, int or numpy.random.Generator
+    iterations : int
+
+    Returns
+    -------
+    Axis
+
+    Raises
+    ------
+    ValueError
+        Bad mesh (see `validate_mesh`) or an axis the normals do not determine.
+    """
+    mesh = validate_mesh(V, F)
+    N, area = vertex_normals_and_areas(mesh.V, mesh.F)
+    if weights is not None:
+        weights = np.asarray(weights, dtype=float).reshape(-1)
+        if len(weights) != len(mesh.vertex_map):
+            raise ValueError(f"weights must have one value per vertex ({len(mesh.vertex_map)})")
+        per_clean = np.zeros(len(mesh.V))
+        kept = mesh.vertex_map >= 0
+        # Merged duplicates share one clean vertex: keep the largest weight.
+        np.maximum.at(per_clean, mesh.vertex_map[kept], weights[kept])
+        area = area * per_clean
+    return fit_normal_lines(mesh.V, N, area, rng, iterations=iterations).axis
+
+
+def pca_axis(V, F):
+    """Area-weighted principal axis through the surface centroid.
+
+    The axis is the principal direction whose second moment is most unlike
+    the other two (for a surface of revolution two are equal), using the
+    exact second moments of the triangles.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+
+    Returns
+    -------
+    Axis
+    """
+    mesh = validate_mesh(V, F)
+    T = mesh.V[mesh.F]  # (m, 3 corners, 3)
+    area = 0.5 * igl.doublearea(mesh.V, mesh.F)
+    total = area.sum()
+    s = T.sum(axis=1)
+    centroid = (area @ s) / (3 * total)
+    # Integral of x xᵀ over a triangle: A / 12 (Σ vᵢ vᵢᵀ + s sᵀ), s = Σ vᵢ.
+    second = (np.einsum("m,mki,mkj->ij", area, T, T) + np.einsum("m,mi,mj->ij", area, s, s))
+    cov = second / (12 * total) - np.outer(centroid, centroid)
+    evals, evecs = np.linalg.eigh(cov)
+    low_gap, high_gap = evals[1] - evals[0], evals[2] - evals[1]
+    return Axis(evecs[:, 0] if low_gap > high_gap else evecs[:, 2], centroid)
