@@ -1,0 +1,209 @@
+import igl
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from core.axis import Axis, frame_from_axis
+from core.synthetic import (
+    KINDS,
+    add_noise,
+    break_pot,
+    cut_pot,
+    make_pot,
+    random_pose,
+    revolved_grid,
+)
+from core.validate import validate_mesh
+
+
+def area(pot):
+    return 0.5 * igl.doublearea(pot.V, pot.F).sum()
+
+
+def signed_volume(V, F):
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+
+
+def axis_coordinates(V, axis):
+    """(radius, height) of each vertex about `axis`."""
+    X = (V - axis.point) @ frame_from_axis(axis).T
+    return np.hypot(X[:, 0], X[:, 2]), X[:, 1]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("handles", [0, 2])
+def test_intact_pot_is_a_closed_oriented_solid(kind, handles):
+    pot = make_pot(kind, rng=3, n_vertices=5000, handles=handles, bumps=handles)
+    mesh = validate_mesh(pot.V, pot.F)
+    assert mesh.notes == []
+    assert mesh.n_components == 1
+    assert abs(len(pot.V) - 5000) < 0.25 * 5000
+    assert len(pot.handle) == len(pot.V)
+    # Edge-manifold with consistently (oppositely) oriented neighbours, no
+    # boundary, every vertex a disk, enclosing a positive volume.
+    assert igl.is_edge_manifold(pot.F)[0]
+    assert igl.is_vertex_manifold(pot.F).all()
+    assert len(igl.boundary_facets(pot.F)[0]) == 0
+    assert signed_volume(pot.V, pot.F) > 0
+    assert len(pot.V) - 3 * len(pot.F) // 2 + len(pot.F) == 2 - 2 * handles  # Euler: genus
+
+
+def test_triangulation_is_irregular_and_unfolded():
+    pot = make_pot("vase", rng=0, n_vertices=6000)
+    valence = np.bincount(pot.F.ravel())
+    assert len(np.unique(valence)) >= 4  # not a grid of valence-6 vertices
+    _, height = axis_coordinates(pot.V, pot.axis)
+    # Vertices do not sit on a few shared heights (rings of a grid).
+    assert len(np.unique(np.round(height, 9))) > 0.5 * len(pot.V)
+    N = igl.per_face_normals(pot.V, pot.F, np.ones(3) / np.sqrt(3))
+    TT, _ = igl.triangle_triangle_adjacency(pot.F)
+    cos = np.einsum("ij,kij->ki", N, N[TT.T])
+    assert (cos < -0.5).sum() == 0  # no face folded over its neighbour
+
+    grid = make_pot("vase", rng=0, n_vertices=6000, irregular=False)
+    counts = np.unique(np.round(axis_coordinates(grid.V, grid.axis)[1], 9), return_counts=True)[1]
+    assert np.median(counts) > 20  # regular rings of many vertices at one height
+
+
+def test_handle_mask_marks_what_sticks_out_of_the_body():
+    plain = make_pot("jar", rng=5, n_vertices=6000)
+    assert not plain.handle.any()
+    for pot in (make_pot("jar", rng=5, n_vertices=6000, handles=1),
+                make_pot("jar", rng=5, n_vertices=6000, bumps=3)):
+        assert pot.handle.any()
+        radius, height = axis_coordinates(pot.V, pot.axis)
+        body_r, body_h = radius[~pot.handle], height[~pot.handle]
+        bins = np.linspace(0, 1, 101)
+        idx = np.clip(np.digitize(height, bins), 1, 100)
+        body_idx = np.clip(np.digitize(body_h, bins), 1, 100)
+        outer = np.zeros(102)
+        np.maximum.at(outer, body_idx, body_r)
+        # Handle and bump vertices lie outside the body's outer wall.
+        outside = radius[pot.handle] > outer[idx[pot.handle]] - 1e-3
+        assert outside.mean() > 0.9
+
+
+def test_pose_moves_axis_with_the_vertices():
+    pot = make_pot("bottle", rng=2, n_vertices=4000, handles=1)
+    posed = random_pose(pot, rng=7)
+    r0, h0 = axis_coordinates(pot.V, pot.axis)
+    r1, h1 = axis_coordinates(posed.V, posed.axis)
+    scale = np.median(r1[r0 > 0.1] / r0[r0 > 0.1])
+    assert scale > 0
+    np.testing.assert_allclose(r1, scale * r0, atol=1e-9 * scale)
+    sign = np.sign(np.corrcoef(h0, h1)[0, 1])
+    np.testing.assert_allclose(h1 - sign * scale * h0, (h1 - sign * scale * h0).mean(),
+                               atol=1e-9 * scale)
+    np.testing.assert_array_equal(posed.handle, pot.handle)
+    np.testing.assert_array_equal(posed.F, pot.F)
+
+
+def test_posed_body_is_rotationally_symmetric_about_the_true_axis():
+    pot = random_pose(make_pot("vase", rng=4, n_vertices=8000), rng=1)
+    diag = np.linalg.norm(np.ptp(pot.V, axis=0))
+
+    def outer_wall_spread(axis):
+        radius, height = axis_coordinates(pot.V, axis)
+        width = 0.002 * diag
+        band = np.floor((height - height.min()) / width).astype(int)
+        spreads = []
+        for b in np.unique(band)[5:-5:7]:
+            r = radius[band == b]
+            outer = r[r > r.max() - 0.01 * diag]  # the outer wall, not the inner one
+            if len(outer) > 10:
+                spreads.append(np.ptp(outer))
+        return np.median(spreads) / diag
+
+    assert outer_wall_spread(pot.axis) < 0.004
+    tilted = Axis(pot.axis.direction + 0.05 * np.cross(pot.axis.direction, [1.0, 0, 0]),
+                  pot.axis.point)
+    assert outer_wall_spread(tilted) > 3 * outer_wall_spread(pot.axis)
+
+
+def test_same_seed_same_pot():
+    a = make_pot("bowl", rng=11, n_vertices=3000, handles=1, bumps=2, noise=0.1)
+    b = make_pot("bowl", rng=11, n_vertices=3000, handles=1, bumps=2, noise=0.1)
+    c = make_pot("bowl", rng=12, n_vertices=3000, handles=1, bumps=2, noise=0.1)
+    np.testing.assert_array_equal(a.V, b.V)
+    np.testing.assert_array_equal(a.F, b.F)
+    np.testing.assert_array_equal(a.handle, b.handle)
+    assert a.V.shape != c.V.shape or not np.allclose(a.V, c.V)
+    da = break_pot(cut_pot(a, 0.5, rng=3), 2, 0.1, rng=4)
+    db = break_pot(cut_pot(b, 0.5, rng=3), 2, 0.1, rng=4)
+    np.testing.assert_array_equal(da.V, db.V)
+    np.testing.assert_array_equal(random_pose(da, rng=1).V, random_pose(db, rng=1).V)
+
+
+def assert_sub_pot(part, whole):
+    """`part` is `whole` restricted to some faces, with handle flags carried along."""
+    dist, idx = cKDTree(whole.V).query(part.V)
+    assert dist.max() == 0
+    np.testing.assert_array_equal(part.handle, whole.handle[idx])
+    assert part.axis == whole.axis
+    used = np.zeros(len(part.V), bool)
+    used[part.F.ravel()] = True
+    assert used.all()
+    # Nothing to repair: no degenerate faces, duplicates or unused vertices.
+    assert all("separate parts" in note for note in validate_mesh(part.V, part.F).notes)
+
+
+@pytest.mark.parametrize("keep", [0.75, 0.5, 0.25])
+def test_cut_keeps_the_requested_area(keep):
+    pot = make_pot("jar", rng=8, n_vertices=6000, handles=1)
+    for seed in range(3):
+        part = cut_pot(pot, keep, rng=seed)
+        assert abs(area(part) / area(pot) - keep) < 0.03
+        assert len(igl.boundary_facets(part.F)[0]) > 0
+        assert_sub_pot(part, pot)
+
+
+def test_cut_position_is_random():
+    pot = make_pot("vase", rng=8, n_vertices=4000)
+    centres = [cut_pot(pot, 0.5, rng=s).V.mean(axis=0) for s in range(4)]
+    assert np.ptp(np.array(centres), axis=0).max() > 0.05
+
+
+def test_break_removes_rough_chunks():
+    pot = make_pot("vase", rng=9, n_vertices=6000, handles=1)
+    broken = break_pot(pot, fragments=3, size=0.15, rng=2)
+    assert 0.4 < area(broken) / area(pot) < 0.97
+    assert_sub_pot(broken, pot)
+    loops = igl.boundary_loop_all(broken.F)
+    assert len(loops) >= 1
+    # The break line is rough: longer than a circle around the same area.
+    assert max(len(lp) for lp in loops) > 20
+    assert break_pot(pot, fragments=0, rng=1).V.shape == pot.V.shape
+
+
+def test_noise_moves_vertices_by_the_requested_amount():
+    pot = make_pot("jar", rng=1, n_vertices=4000)
+    noisy = add_noise(pot, 0.2, rng=3)
+    shift = np.linalg.norm(noisy.V - pot.V, axis=1)
+    edge = igl.avg_edge_length(pot.V, pot.F)
+    assert 0.15 * edge < np.sqrt(np.mean(shift**2)) < 0.25 * edge
+
+
+def test_revolved_grid_ring_index_gives_symmetric_sets():
+    profile = np.array([[0.0, 0.0], [0.3, 0.05], [0.4, 0.4], [0.2, 0.8], [0.25, 1.0], [0.0, 1.0]])
+    V, F, ring = revolved_grid(profile, 32)
+    assert len(V) == 2 + 4 * 32
+    assert validate_mesh(V, F).notes == []
+    assert igl.is_edge_manifold(F)[0]
+    assert len(igl.boundary_facets(F)[0]) == 0  # both ends on the axis: closed
+    for i, (x, y) in enumerate(profile):
+        members = V[ring == i]
+        np.testing.assert_allclose(np.hypot(members[:, 0], members[:, 2]), x, atol=1e-12)
+        np.testing.assert_allclose(members[:, 1], y)
+    open_V, open_F, open_ring = revolved_grid(profile[1:-1], 16)
+    assert len(open_V) == 4 * 16 and set(open_ring) == {0, 1, 2, 3}
+    assert len(igl.boundary_loop_all(open_F)) == 2
+
+
+def test_bad_arguments_are_rejected():
+    with pytest.raises(ValueError, match="kind"):
+        make_pot("amphora")
+    with pytest.raises(ValueError):
+        cut_pot(make_pot("jar", rng=0, n_vertices=1000), keep=1.5)
+    with pytest.raises(ValueError):
+        revolved_grid(np.array([[1.0, 0.0], [-1.0, 1.0]]), 8)
