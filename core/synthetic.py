@@ -454,7 +454,7 @@ def _loop_parameter(P, loop, ang):
 
 
 def make_pot(kind="vase", *, rng=None, n_vertices=20000, wall_thickness=0.04, handles=0,
-             bumps=0, irregular=True, noise=0.0):
+             bumps=0, irregular=True, noise=0.0, imperfection=0.0):
     """Make an intact pot: a closed, consistently oriented solid with a known axis.
 
     Parameters
@@ -480,6 +480,12 @@ def make_pot(kind="vase", *, rng=None, n_vertices=20000, wall_thickness=0.04, ha
     noise : float
         Standard deviation of displacement along vertex normals, as a
         fraction of the mean edge length.
+    imperfection : float
+        Hand-made irregularity as a fraction of the radius: an oval section
+        (cos 2 theta) and a slow wobble (three lobes turning with height),
+        each of this amplitude. Both average out around the axis, so +Y
+        remains the best axis of revolution. 0 gives an exact surface of
+        revolution.
 
     Returns
     -------
@@ -516,10 +522,22 @@ def make_pot(kind="vase", *, rng=None, n_vertices=20000, wall_thickness=0.04, ha
     new_index = np.cumsum(used) - 1
     V, F, mask = V[used], new_index[F], mask[used]
     F = _outward(V, F)
+    if imperfection > 0:
+        V = _hand_made(V, imperfection, rng)
     parts = [f"handles={handles}"] * bool(handles) + [f"bumps={bumps}"] * bool(bumps)
+    parts += [f"imperfection {imperfection:g}"] * bool(imperfection > 0)
     pot = Pot(V=V, F=F, axis=Axis([0.0, 1.0, 0.0], [0.0, 0.0, 0.0]), handle=mask,
               name=", ".join([kind, *parts]))
     return add_noise(pot, noise, rng) if noise > 0 else pot
+
+
+def _hand_made(V, amount, rng):
+    """Warp space smoothly so the pot is slightly oval and wobbly about +Y."""
+    theta = np.arctan2(V[:, 2], V[:, 0])
+    oval_at, lobes_at, twist = rng.uniform(0, 2 * np.pi, 3)
+    factor = (1 + amount * np.cos(2 * (theta - oval_at))
+              + amount * np.sin(3 * theta + lobes_at + twist * V[:, 1]))
+    return np.column_stack([V[:, 0] * factor, V[:, 1], V[:, 2] * factor])
 
 
 def add_noise(pot, amount, rng=None):
@@ -660,7 +678,7 @@ def break_pot(pot, fragments=1, size=0.2, rng=None):
     return _keep_faces(pot, keep, f"broken {fragments}x{size:g}")
 
 
-def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0):
+def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0, noise=0.0):
     """Place the pot with a random rotation, translation and uniform scale.
 
     Parameters
@@ -672,6 +690,9 @@ def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0):
     shift : float
         Standard deviation of the translation, in units of the scaled pot's
         bounding-box diagonal.
+    noise : float
+        If > 0, noise along the normals afterwards (see `add_noise`), as a
+        fraction of the mean edge length.
 
     Returns
     -------
@@ -686,8 +707,9 @@ def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0):
     A[:3, :3] = k * R
     A[:3, 3] = rng.normal(0.0, shift * k * diag, 3)
     V = pot.V @ A[:3, :3].T + A[:3, 3]
-    return Pot(V=V, F=pot.F.copy(), axis=pot.axis.transformed(A), handle=pot.handle.copy(),
-               name=f"{pot.name}, posed")
+    posed = Pot(V=V, F=pot.F.copy(), axis=pot.axis.transformed(A), handle=pot.handle.copy(),
+                name=f"{pot.name}, posed")
+    return add_noise(posed, noise, rng) if noise > 0 else posed
 
 
 def revolved_grid(profile_xy, n_theta):
