@@ -16,8 +16,11 @@ method adds, each measured against the paper path in
 - axial clustering at a tighter spread (the paper's alpha = 0.2 and
   beta = 0.4 are read as fractions of the diagonal, which lets circles 10 %
   of the object apart agree);
-- refinement of the axis on its symmetric support by a robust fit of the
-  normal lines, iterated with the support (`core.refine_axis`);
+- a second candidate axis from the robust normal-line fit
+  (`core.normal_line_fit`), the classical method; the candidate whose
+  refined axis explains the surface normals better wins;
+- refinement of each candidate on its symmetric support by a robust fit of
+  the meridian angles, iterated with the support (`core.refine_axis`);
 - a confidence in [0, 1] from how well the axis explains the surface
   normals; below `min_confidence`, or when the surface is sphere-like or
   flat, no axis is returned and `reason` says why.
@@ -35,6 +38,7 @@ from .axis import Axis
 from .descriptors import DEFAULT_DESCRIPTOR, PAPER_DESCRIPTOR, compute_descriptor
 from .fps import farthest_point_sampling
 from .medoid_clustering import medoid_clustering
+from .normal_line_fit import fit_normal_lines
 from .progress import report, sub_progress
 from .ransac_circle import Circles, ransac_circles
 from .refine_axis import axis_fit, refine_axis, sphere_likeness, vertex_normals
@@ -58,6 +62,7 @@ PAPER_PARAMETERS = {
     "support_threshold": 0.5,
     "refine_circles": False,
     "refine_axis": False,
+    "normal_line_candidate": False,
     "min_confidence": 0.0,
     "descriptor_options": {"eigenpairs": 300, "proxy_vertices": None},
 }
@@ -70,6 +75,7 @@ DEFAULT_PARAMETERS = {
     "support_measure": "coverage",
     "refine_circles": True,
     "refine_axis": True,
+    "normal_line_candidate": True,
     "min_confidence": 0.5,
     "descriptor_options": {},
 }
@@ -115,6 +121,11 @@ class DetectionResult:
         What input validation repaired, and other remarks.
     circles : Circles or None
         The circles of the winning group (for display and diagnosis).
+    source : str or None
+        Which candidate gave the axis: "circles" (the paper's consensus) or
+        "normal lines".
+    n_vertices, n_faces : int
+        Size of the input mesh.
     """
 
     axis: Axis | None
@@ -128,6 +139,7 @@ class DetectionResult:
     parameters: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     circles: Circles | None = None
+    source: str | None = None
     n_vertices: int = 0
     n_faces: int = 0
 
@@ -142,6 +154,7 @@ class DetectionResult:
                 "threshold": float(self.support_threshold),
             },
             "mesh": {"vertices": int(self.n_vertices), "faces": int(self.n_faces)},
+            "source": self.source,
             "timings": {k: round(float(v), 4) for k, v in self.timings.items()},
             "parameters": self.parameters,
             "notes": list(self.notes),
@@ -242,35 +255,33 @@ class AxisDetector:
 
         parameters = {"method": method, "seed": seed, **params}
         result = dict(parameters=parameters, timings=timings, notes=list(self.mesh.notes))
-        if group is None:
-            return self._no_axis(
-                "no consistent group of circles: the surface shows no axial symmetry", **result)
-
-        consensus = axis = axis_from_circles(group).anchored(self.bbox_centre)
         support_args = dict(lam=params["support_lambda"], measure=params["support_measure"],
                             threshold=params["support_threshold"])
         areas = self._support_helper(**support_args).weights
-        if params["refine_axis"]:
-            report(progress, 0.9, "refining the axis")
-            for _ in range(4):
-                s = self.support(axis, **support_args)
-                new = refine_axis(V, self.normals, axis, s.values * s.mask * areas,
-                                  scale=diag, rng=rng).anchored(self.bbox_centre)
-                settled = (new.angle_to(axis) < 0.01
-                           and new.offset_to(axis, self.bbox_centre) < 1e-4 * diag)
-                axis = new
-                if settled:
-                    break
-            lap("refinement")
+        candidates = {}
+        if group is not None:
+            candidates["circles"] = axis_from_circles(group).anchored(self.bbox_centre)
+        if params["normal_line_candidate"]:
+            try:
+                fitted = fit_normal_lines(V, self.normals, areas, rng=rng).axis
+                candidates["normal lines"] = fitted.anchored(self.bbox_centre)
+            except ValueError:
+                pass  # degenerate normals (plane, sphere): the circles decide alone
+            lap("normal lines")
+        if not candidates:
+            return self._no_axis(
+                "no consistent group of circles: the surface shows no axial symmetry", **result)
 
-        fit = axis_fit(V, self.normals, areas, axis, scale=diag)
-        if params["refine_axis"]:
-            # A local fit on a nearly degenerate surface can wander; keep the
-            # consensus axis unless the refined one explains the normals as well.
-            before = axis_fit(V, self.normals, areas, consensus, scale=diag)
-            if fit.consistency < before.consistency - 0.02:
-                axis, fit = consensus, before
-                result["notes"].append("axis refinement rejected: it explained the surface worse")
+        best = None
+        for source, axis in candidates.items():
+            if params["refine_axis"]:
+                report(progress, 0.9, "refining the axis")
+                axis = self._refine(axis, support_args, areas, rng)
+                lap("refinement")
+            fit = axis_fit(V, self.normals, areas, axis, scale=diag)
+            if best is None or fit.consistency > best[2].consistency:
+                best = (source, axis, fit)
+        source, axis, fit = best
         _, sphere_spread = sphere_likeness(V, self.normals, areas, scale=diag)
         confidence = confidence_from_consistency(fit.consistency)
         lap("confidence")
@@ -299,7 +310,27 @@ class AxisDetector:
             support=self.mesh.to_input(s.values), support_mask=self.mesh.to_input(s.mask, False),
             support_threshold=s.threshold, support_fraction=s.fraction,
             timings=timings, parameters=parameters, notes=result["notes"], circles=group,
-            n_vertices=self.n_input, n_faces=len(F))
+            source=source, n_vertices=self.n_input, n_faces=len(F))
+
+    def _refine(self, axis, support_args, areas, rng):
+        """Alternate support and robust refinement until the axis settles.
+
+        A local fit on a nearly degenerate surface can wander, so the start
+        is kept unless the refined axis explains the normals as well.
+        """
+        V, diag, centre = self.mesh.V, self.diag, self.bbox_centre
+        start = axis
+        for _ in range(4):
+            s = self.support(axis, **support_args)
+            new = refine_axis(V, self.normals, axis, s.values * s.mask * areas,
+                              scale=diag, rng=rng).anchored(centre)
+            settled = new.angle_to(axis) < 0.01 and new.offset_to(axis, centre) < 1e-4 * diag
+            axis = new
+            if settled:
+                break
+        before = axis_fit(V, self.normals, areas, start, scale=diag).consistency
+        after = axis_fit(V, self.normals, areas, axis, scale=diag).consistency
+        return axis if after >= before - 0.02 else start
 
     @property
     def bbox_centre(self):

@@ -16,11 +16,13 @@ from dataclasses import dataclass
 
 import igl
 import numpy as np
+import scipy.sparse as sp
 from scipy.optimize import least_squares
 
 from .axis import Axis
 
 MERIDIAN_TOLERANCE_DEG = 10.0
+NORMAL_SMOOTHING = 2
 # Points nearer the axis than this fraction of the diagonal have no usable
 # meridian plane.
 NEAR_AXIS = 0.02
@@ -28,10 +30,34 @@ NEAR_AXIS = 0.02
 LOSS_SCALE = float(np.sin(np.radians(3.0)))
 
 
-def vertex_normals(V, F):
-    """Area-weighted unit vertex normals, (n, 3); zero-area stars get a zero normal."""
+def vertex_normals(V, F, smoothing=NORMAL_SMOOTHING):
+    """Unit vertex normals, area-weighted and smoothed over `smoothing` rings.
+
+    Scanner noise tilts single-vertex normals by several degrees; averaging
+    over a couple of rings removes most of it, and on a surface of
+    revolution the average of neighbouring normals stays in the meridian
+    plane. Vertices of zero-area stars get a zero normal.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    smoothing : int
+        Rounds of averaging with the one-ring neighbours.
+
+    Returns
+    -------
+    (n, 3) float
+    """
     N = igl.per_vertex_normals(V, F, igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA)
     N = np.nan_to_num(np.asarray(N, dtype=float))
+    if smoothing > 0:
+        A = igl.adjacency_matrix(F).astype(float)
+        A = A + sp.eye(A.shape[0])
+        for _ in range(smoothing):
+            N = A @ N
+            norm = np.linalg.norm(N, axis=1, keepdims=True)
+            N = np.divide(N, norm, out=np.zeros_like(N), where=norm > 0)
     return N
 
 
