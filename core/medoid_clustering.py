@@ -50,12 +50,15 @@ def medoid_clustering(D, alpha, beta, min_size, *, max_passes=20, order=None):
     medoids: list[int] = []
     labels = np.full(s, -1)
     for _ in range(max_passes):
-        members: list[list[int]] = [[m] for m in medoids]
+        # Per cluster: its members and each member's summed distance to the
+        # others, updated as members join, so a medoid costs O(size) per step.
+        members = [[m] for m in medoids]
+        sums = [np.zeros(1) for _ in medoids]
         new_labels = np.full(s, -1)
         for c, m in enumerate(medoids):
             new_labels[m] = c
         for i in order:
-            if new_labels[i] >= 0 and medoids and medoids[new_labels[i]] == i:
+            if new_labels[i] >= 0 and medoids[new_labels[i]] == i:
                 continue  # a medoid stays in its own cluster
             if medoids:
                 dist = D[i, medoids]
@@ -66,12 +69,15 @@ def medoid_clustering(D, alpha, beta, min_size, *, max_passes=20, order=None):
             if min_dist >= beta:
                 medoids.append(int(i))
                 members.append([int(i)])
+                sums.append(np.zeros(1))
                 new_labels[i] = len(medoids) - 1
             elif min_dist <= alpha:
+                to_new = D[i, members[c]]
+                sums[c] = np.append(sums[c] + to_new, to_new.sum())
                 members[c].append(int(i))
                 new_labels[i] = c
-                medoids[c] = _medoid(D, members[c])
-        sizes = np.array([len(m) for m in members])
+                medoids[c] = members[c][int(np.argmin(sums[c]))]
+        sizes = np.array([len(m) for m in members], dtype=int)
         keep = np.flatnonzero(sizes > min_size)
         keep = keep[np.argsort(-sizes[keep], kind="stable")]
         remap = np.full(len(members), -1)
@@ -82,9 +88,3 @@ def medoid_clustering(D, alpha, beta, min_size, *, max_passes=20, order=None):
             break
         labels = new_labels
     return labels, np.array(medoids, dtype=np.int64)
-
-
-def _medoid(D, members):
-    """The member with the smallest summed distance to the others."""
-    sub = D[np.ix_(members, members)]
-    return int(members[int(np.argmin(sub.sum(axis=1)))])
