@@ -6,7 +6,7 @@ that `core` imports without bpy.
 """
 
 try:
-    import bpy  # noqa: F401
+    import bpy
 except ImportError:  # plain Python: core and tests only
     bpy = None
 

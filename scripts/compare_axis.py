@@ -8,7 +8,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.axis import Axis  # noqa: E402
+from core.axis import Axis
 
 
 def main(found_path, truth_path):
