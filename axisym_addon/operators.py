@@ -367,9 +367,11 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
             return {"CANCELLED"}
         axis = result.axis
         values, threshold = result.support, result.support_threshold
+        note = ""
         if len(V) != len(obj.data.vertices):
             # Modifiers changed the vertex count: measure the support on the object's own
-            # vertices, where it is stored.
+            # vertices, where it is stored (as they are without the modifiers).
+            note = " Modifiers change the vertex count: support measured without them."
             own_V, own_F = own_world_mesh(obj)
             support = symmetric_support(
                 own_V, axis, F=own_F, lam=result.parameters["support_lambda"],
@@ -384,7 +386,7 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
             {"INFO"},
             f"Axis of '{obj.name}': {describe(axis.direction, axis.point)}, "
             f"confidence {result.confidence:.2f}, support {100 * share:.0f} % of vertices, "
-            f"{seconds:.1f} s. Shown by '{empty.name}'.",
+            f"{seconds:.1f} s. Shown by '{empty.name}'.{note}",
         )
         return {"FINISHED"}
 

@@ -356,21 +356,30 @@ def test_modifiers_and_undo(session):
     session.new_scene()
     V, F, handle, axis = make_test_pot(session.args.seed + 1)
     obj = session.add_mesh("moved", V, F)
-    # The axis must come from the evaluated mesh: shifted by +2 along X (a displacement
-    # without texture), then decimated, so the support is measured on the own vertices.
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    # A displacement without texture shifts the pot by +2 along X: the axis and the
+    # support must come from the evaluated mesh.
     lift = obj.modifiers.new("lift", "DISPLACE")
     lift.direction, lift.mid_level, lift.strength = "X", 0.0, 2.0
-    obj.modifiers.new("coarse", "DECIMATE").ratio = 0.5
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
-    check(len(evaluated.vertices) < 0.6 * len(V), "the decimation did not take effect")
-    before = scene_state(bpy)
     # As the panel's button calls it: in background mode invoke runs synchronously.
     check(bpy.ops.axisym.detect_axis("INVOKE_DEFAULT") == {"FINISHED"}, "detect_axis failed")
     M = np.array(bpy.data.objects["moved_axis"].matrix_world)
     truth = Axis(axis.direction, axis.point + np.array([2.0, 0.0, 0.0]))
     offset = float(truth.distance_to_points(M[:3, 3][None])[0])
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
     check(offset <= 0.01 * diag, f"modifiers ignored: the axis is {offset:.3f} off")
+    weights = support_weights(obj)
+    check(weights[handle].mean() < 0.5 * weights[~handle].mean(),
+          "the handle's support is not low on the displaced pot")
+
+    # A decimation changes the vertex count: the support is still stored on every
+    # vertex of the object, measured on the unmodified mesh.
+    obj.modifiers.remove(lift)
+    obj.modifiers.new("coarse", "DECIMATE").ratio = 0.5
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    check(len(evaluated.vertices) < 0.6 * len(V), "the decimation did not take effect")
+    check(bpy.ops.axisym.detect_axis() == {"FINISHED"}, "detect_axis failed when decimated")
+    M = np.array(bpy.data.objects["moved_axis"].matrix_world)
+    check(Axis(M[:3, 2], M[:3, 3]).angle_to(axis) <= 2.0, "the decimated pot's axis is off")
     weights = support_weights(obj)
     check(len(support_colours(obj)) == len(V) and not np.isnan(weights).any(),
           "the support is not stored on every vertex of the object")
@@ -389,12 +398,10 @@ def test_modifiers_and_undo(session):
     for op in (bpy.types.AXISYM_OT_detect_axis, bpy.types.AXISYM_OT_update_support,
                bpy.types.AXISYM_OT_paint_support):
         check({"REGISTER", "UNDO"} <= set(op.bl_options), f"{op.bl_idname} does not push undo")
-    if bpy.ops.ed.undo.poll():
-        bpy.ops.ed.undo()
-        check(scene_state(bpy) == before, "undo did not remove what detect_axis added")
-    else:
-        print("    note: Blender keeps no undo stack in background mode; checked the "
-              "operators' UNDO flags only")
+    # Blender keeps no undo stack in background mode (ed.undo cannot run), so undo
+    # itself is not tested here: every operator registers an undo step, and all it adds
+    # (an object, attribute, group, properties) is data Blender's undo restores.
+    print("    note: no undo stack in background mode; checked the operators' UNDO flags")
 
 
 def test_bad_input(session):
