@@ -60,7 +60,8 @@ def mesh_problem(context):
     if obj.mode == "EDIT":
         return "Leave Edit Mode first (Tab): the mesh is being edited"
     if obj.mode not in ("OBJECT", "WEIGHT_PAINT", "VERTEX_PAINT"):
-        return "Switch to Object Mode first: the mesh is being sculpted or painted"
+        mode = obj.mode.replace("_", " ").title()
+        return f"Switch to Object Mode first: '{obj.name}' is in {mode} Mode"
     if obj.library is not None or obj.data.library is not None:
         return f"'{obj.name}' is linked from another file and cannot be annotated"
     return None
