@@ -278,6 +278,10 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
         except ValueError as err:
             self.report({"ERROR"}, f"Cannot analyse '{obj.name}': {err}")
             return {"CANCELLED"}
+        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
+            traceback.print_exception(err)
+            self.report({"ERROR"}, f"Axis detection failed unexpectedly: {err!r}")
+            return {"CANCELLED"}
         finally:
             wm.progress_end()
         return self._finish(context, obj, V, result, time.perf_counter() - start)
