@@ -27,7 +27,7 @@ if importlib.util.find_spec("bpy") is None:
 
 ZIP_PLATFORMS = {"linux_x64": "linux-x64", "windows_x64": "windows-x64",
                  "macos_x64": "macos-x64", "macos_arm64": "macos-arm64"}
-FORBIDDEN = ("tests/", "benchmarks/", "scripts/", "docs/", "__pycache__", ".pyc",
+FORBIDDEN = ("tests/", "benchmarks/", "scripts/", "docs/", "samples/", "__pycache__", ".pyc",
              ".pytest_cache", ".ruff_cache", ".git", ".venv", "dist/")
 
 
