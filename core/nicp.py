@@ -1,0 +1,378 @@
+"""Optimal-step non-rigid ICP (Amberg, Romdhani and Vetter 2007).
+
+Every source vertex i carries an affine transform X_i (4, 3) acting on
+homogeneous coordinates, so vertex v_i moves to ``[v_i, 1] @ X_i``. For a
+decreasing sequence of stiffness values alpha the energy
+
+    E(X) = sum_i a_i w_i^2 |[v_i, 1] X_i - u_i|^2
+           + (alpha * stiffness_length)^2 sum_(i,j) k_ij |G (X_i - X_j)|^2
+           + landmark term
+
+is minimised repeatedly, each time with fresh closest-point correspondences
+u_i on the target, until the deformed vertices stop moving. G =
+diag(1, 1, 1, gamma) weighs the translational part of the transforms.
+
+Normalisation (so that stiffness values mean the same on every mesh):
+coordinates are centred on the source centroid and divided by the target's
+bounding-box diagonal; a_i is vertex i's share of the source area (sum 1);
+k_ij = (2/3) (a_i + a_j) / 2 / |v_i - v_j|^2, which makes the edge sum
+approximate the area-normalised Dirichlet integral of the transform field
+on any triangulation. With these units, stiffness alpha suppresses
+deformations shorter than about ``alpha * stiffness_length`` diagonals, and
+the paper's schedule (equally spaced from 2 to 1) with the default
+``stiffness_length = 0.05`` blends over 10 % down to 5 % of the diagonal.
+
+Correspondences farther than ``max_distance`` (1 % of the diagonal, as in the
+paper) get weight zero, so geometry that has no counterpart on the target
+keeps its shape instead of collapsing onto it; so do correspondences on the
+target's boundary and those whose normals disagree.
+
+The normal equations (4n unknowns, three right-hand sides) are solved by
+preconditioned conjugate gradients warm-started from the previous iterate.
+The preconditioner drops, within each vertex's 4 x 4 data block, the
+coupling between the four rows of X_i; what remains is four scalar sparse
+SPD systems of size n, factorised once per stiffness step (SuperLU) and
+reused by every inner iteration of that step.
+"""
+
+from __future__ import annotations
+
+import time
+
+import igl
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+from .progress import report
+from .validate import validate_mesh, validate_points
+
+DEFAULT_STIFFNESS = (2.0, 5.0 / 3.0, 4.0 / 3.0, 1.0)
+
+
+def _boundary_faces(F, n):
+    """Per face, a (3,) bool: is the edge opposite corner k on the mesh boundary."""
+    edges = np.asarray(igl.boundary_facets(F)[0], dtype=np.int64).reshape(-1, 2)
+    boundary_keys = np.sort(edges, axis=1) @ np.array([n, 1])
+    out = np.zeros((len(F), 3), dtype=bool)
+    for k in range(3):
+        opposite = np.sort(F[:, [(k + 1) % 3, (k + 2) % 3]], axis=1) @ np.array([n, 1])
+        out[:, k] = np.isin(opposite, boundary_keys)
+    return out
+
+
+class NonRigidICP:
+    """Register a source mesh onto a target surface by optimal-step non-rigid ICP.
+
+    The target's AABB tree, the source's stiffness operator and its area
+    weights are built once; `run` may be called several times (each run
+    starts from the identity transforms).
+
+    Parameters
+    ----------
+    source_V : (n, 3) float
+        Source vertices (the surface that deforms).
+    source_F : (m, 3) int
+        Source triangles.
+    target_V : (p, 3) float
+        Target vertices.
+    target_F : (q, 3) int
+        Target triangles.
+    gamma : float
+        Weight of the translational part of the transforms in the stiffness term.
+    stiffness_length : float
+        Length unit of the stiffness, a fraction of the target's diagonal.
+    max_distance : float
+        Correspondences farther than this fraction of the target's diagonal get
+        weight zero.
+    max_normal_angle : float or None
+        Correspondences whose source and target normals differ by more than this
+        many degrees get weight zero; None disables the test.
+    exclude_boundary : bool
+        Give weight zero to correspondences on the target's boundary.
+    landmarks : tuple (k,) int and (k, 3) float, optional
+        Source vertex indices and the target positions they must reach.
+    landmark_weight : float
+        Total weight of the landmarks relative to a data term covering the
+        whole source with weight one.
+    tol : float
+        An inner iteration stops once no vertex moves by more than this
+        fraction of the diagonal.
+    max_inner : int
+        Most inner iterations per stiffness value.
+    cg_rtol : float
+        Relative residual at which the conjugate-gradient solve stops.
+    """
+
+    def __init__(
+        self,
+        source_V,
+        source_F,
+        target_V,
+        target_F,
+        *,
+        gamma=1.0,
+        stiffness_length=0.05,
+        max_distance=0.01,
+        max_normal_angle=60.0,
+        exclude_boundary=True,
+        landmarks=None,
+        landmark_weight=1.0,
+        tol=1e-3,
+        max_inner=10,
+        cg_rtol=1e-3,
+    ):
+        t0 = time.perf_counter()
+        source = validate_mesh(source_V, source_F)
+        target = validate_mesh(target_V, target_F)
+        for name, value in [("gamma", gamma), ("stiffness_length", stiffness_length),
+                            ("max_distance", max_distance), ("tol", tol)]:
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a positive number; got {value}")
+        if max_normal_angle is not None and not 0 < max_normal_angle <= 180:
+            raise ValueError("max_normal_angle must lie in (0, 180] degrees or be None")
+        if int(max_inner) < 1:
+            raise ValueError("max_inner must be at least 1")
+
+        self._input_V = validate_points(source_V, "source_V").copy()
+        self._source = source
+        self.gamma = float(gamma)
+        self.stiffness_length = float(stiffness_length)
+        self.max_distance = float(max_distance)
+        self.max_normal_angle = max_normal_angle
+        self.exclude_boundary = bool(exclude_boundary)
+        self.landmark_weight = float(landmark_weight)
+        self.tol = float(tol)
+        self.max_inner = int(max_inner)
+        self.cg_rtol = float(cg_rtol)
+
+        # Normalised coordinates: centred on the source, unit target diagonal.
+        self._centre = source.V.mean(axis=0)
+        self._scale = float(np.linalg.norm(target.V.max(axis=0) - target.V.min(axis=0)))
+        V = (source.V - self._centre) / self._scale
+        TV = (target.V - self._centre) / self._scale
+        self._V, self._F = V, source.F
+        self._TV, self._TF = TV, target.F
+        n = len(V)
+
+        area = np.asarray(igl.massmatrix(V, source.F, igl.MASSMATRIX_TYPE_VORONOI).diagonal())
+        area = np.maximum(area, 1e-12 * area.max())
+        self._area = area / area.sum()
+
+        E = np.asarray(igl.edges(source.F), dtype=np.int64)
+        length2 = np.maximum(((V[E[:, 0]] - V[E[:, 1]]) ** 2).sum(axis=1), 1e-16)
+        kappa = (2.0 / 3.0) * 0.5 * (self._area[E[:, 0]] + self._area[E[:, 1]]) / length2
+        i, j = E[:, 0], E[:, 1]
+        self._laplacian = sp.coo_matrix(
+            (np.r_[kappa, kappa, -kappa, -kappa], (np.r_[i, j, i, j], np.r_[i, j, j, i])),
+            shape=(n, n),
+        ).tocsr()
+        self._Vh = np.c_[V, np.ones(n)]
+        self._G2 = np.array([1.0, 1.0, 1.0, self.gamma**2])
+        # Data-block sparsity: vertex i couples its own four rows only.
+        rows = np.repeat(4 * np.arange(n), 16) + np.tile(np.repeat(np.arange(4), 4), n)
+        cols = np.repeat(4 * np.arange(n), 16) + np.tile(np.tile(np.arange(4), 4), n)
+        self._block_index = (rows, cols)
+
+        self._landmark_index = np.zeros(0, dtype=np.int64)
+        self._landmark_points = np.zeros((0, 3))
+        if landmarks is not None:
+            index, points = landmarks
+            index = np.asarray(index, dtype=np.int64).ravel()
+            points = validate_points(points, "landmark points")
+            if len(index) != len(points):
+                raise ValueError("landmarks need as many target points as source indices")
+            if index.min() < 0 or index.max() >= len(self._input_V):
+                raise ValueError("landmark indices must be source vertex indices")
+            mapped = source.vertex_map[index]
+            if (mapped < 0).any():
+                raise ValueError("a landmark lies on a vertex that no face uses")
+            self._landmark_index = mapped
+            self._landmark_points = (points - self._centre) / self._scale
+
+        self._tree = igl.AABB()
+        self._tree.init(TV, target.F)
+        self._target_normals = igl.per_face_normals(TV, target.F, np.array([0.0, 0.0, 1.0]))
+        self._target_boundary = (
+            _boundary_faces(target.F, len(TV)) if self.exclude_boundary else None
+        )
+        self.transforms = None
+        self.weights = None
+        self.distances = None
+        self.iterations = []
+        self.timings = {"setup": time.perf_counter() - t0}
+
+    def _correspondences(self, P):
+        """Closest target points of `P` (n, 3) and their weights (n,) in {0, 1}."""
+        sqrD, face, closest = self._tree.squared_distance(self._TV, self._TF, P)
+        distance = np.sqrt(sqrD)
+        weight = (distance <= self.max_distance).astype(float)
+        if self.max_normal_angle is not None:
+            normals = igl.per_vertex_normals(P, self._F)
+            cosine = np.einsum("ij,ij->i", normals, self._target_normals[face])
+            weight[cosine < np.cos(np.radians(self.max_normal_angle))] = 0.0
+        if self._target_boundary is not None:
+            on_edge = self._target_boundary[face]
+            if on_edge.any():
+                corners = self._TV[self._TF[face]]
+                bary = igl.barycentric_coordinates(
+                    closest, corners[:, 0].copy(), corners[:, 1].copy(), corners[:, 2].copy()
+                )
+                on_boundary = (on_edge & (np.asarray(bary) < 1e-6)).any(axis=1)
+                weight[on_boundary] = 0.0
+        return closest, weight, distance
+
+    def _data_terms(self, closest, weight):
+        """Per-vertex data weight c (n,) and its target positions (n, 3), landmarks included."""
+        c = self._area * weight**2
+        target = closest * c[:, None]
+        if len(self._landmark_index):
+            share = self.landmark_weight / len(self._landmark_index)
+            np.add.at(c, self._landmark_index, share)
+            np.add.at(target, self._landmark_index, share * self._landmark_points)
+        safe = np.where(c > 0, c, 1.0)
+        return c, target / safe[:, None]
+
+    def _preconditioner(self, stiffness_L, c, damping):
+        """Two scalar factorisations approximating the normal matrix.
+
+        Within each vertex's data block c [v, 1]^T [v, 1] the coupling between
+        rows is dropped and the three linear rows share one mean diagonal, so
+        the linear rows (nine right-hand sides) need one factorisation and the
+        translational row (three) another.
+        """
+        n = len(self._V)
+        linear_diag = c * (self._Vh[:, :3] ** 2).sum(axis=1) / 3.0 + damping
+        factors = []
+        for g2, diag in ((1.0, linear_diag), (self._G2[3], c + damping)):
+            A = (g2 * stiffness_L + sp.diags(diag)).tocsc()
+            factors.append(sla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                    options={"SymmetricMode": True}))
+
+        def apply(r):
+            r = r.reshape(n, 4, 3)
+            out = np.empty_like(r)
+            out[:, :3] = factors[0].solve(r[:, :3].reshape(n, 9)).reshape(n, 3, 3)
+            out[:, 3] = factors[1].solve(np.ascontiguousarray(r[:, 3]))
+            return out.reshape(4 * n, 3)
+
+        return apply
+
+    def _normal_matrix(self, stiffness_K, c, damping):
+        blocks = (c[:, None, None] * self._Vh[:, :, None] * self._Vh[:, None, :]).ravel()
+        data = sp.coo_matrix((blocks, self._block_index), shape=stiffness_K.shape).tocsr()
+        return stiffness_K + data + sp.diags(np.repeat(damping, 4))
+
+    def _solve(self, K, B, x0, precondition):
+        """Conjugate gradients on the three columns at once (K is SPD)."""
+        x = x0.copy()
+        r = B - K @ x
+        b_norm = np.maximum(np.linalg.norm(B, axis=0), 1e-300)
+        z = precondition(r)
+        p = z.copy()
+        rz = (r * z).sum(axis=0)
+        for step in range(1, 501):
+            Kp = K @ p
+            pKp = (p * Kp).sum(axis=0)
+            step_size = np.where(pKp > 0, rz / np.where(pKp > 0, pKp, 1.0), 0.0)
+            x += step_size * p
+            r -= step_size * Kp
+            if np.all(np.linalg.norm(r, axis=0) <= self.cg_rtol * b_norm):
+                return x, step
+            z = precondition(r)
+            rz_new = (r * z).sum(axis=0)
+            p = z + (rz_new / np.where(rz != 0, rz, 1.0)) * p
+            rz = rz_new
+        return x, step
+
+    def run(self, stiffness=DEFAULT_STIFFNESS, progress=None):
+        """Deform the source onto the target.
+
+        Parameters
+        ----------
+        stiffness : sequence of float
+            Stiffness values, used in order (normally decreasing).
+        progress : callable, optional
+            ``progress(fraction, message)``; may raise `Cancelled`.
+
+        Returns
+        -------
+        V : (n, 3) float
+            Deformed source vertices, indexed like the input `source_V`
+            (vertices no face uses stay where they were).
+        """
+        stiffness = np.asarray(stiffness, dtype=float).ravel()
+        if len(stiffness) == 0 or not np.all(np.isfinite(stiffness)) or np.any(stiffness <= 0):
+            raise ValueError("stiffness must be a non-empty sequence of positive numbers")
+        t0 = time.perf_counter()
+        n = len(self._V)
+        X = np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (n, 1))
+        P = self._V.copy()
+        # A faint pull towards the previous iterate keeps the system definite
+        # where no vertex of a connected part has a correspondence.
+        damping = 1e-4 * self._area
+        self.iterations = []
+        time_solve = time_match = 0.0
+        for s_index, alpha in enumerate(stiffness):
+            stiffness_L = (alpha * self.stiffness_length) ** 2 * self._laplacian
+            stiffness_K = sp.kron(stiffness_L, sp.diags(self._G2), format="csr")
+            precondition = None
+            for inner in range(self.max_inner):
+                report(progress, (s_index + inner / self.max_inner) / len(stiffness),
+                       f"non-rigid ICP: stiffness {alpha:.3g}, iteration {inner + 1}")
+                t = time.perf_counter()
+                closest, weight, distance = self._correspondences(P)
+                c, U = self._data_terms(closest, weight)
+                time_match += time.perf_counter() - t
+                t = time.perf_counter()
+                if precondition is None:
+                    precondition = self._preconditioner(stiffness_L, c, damping)
+                K = self._normal_matrix(stiffness_K, c, damping)
+                B = (self._Vh[:, :, None] * (c[:, None] * U)[:, None, :]).reshape(4 * n, 3)
+                B += np.repeat(damping, 4)[:, None] * X
+                X, cg_steps = self._solve(K, B, X, precondition)
+                time_solve += time.perf_counter() - t
+                P_new = np.einsum("ik,ikj->ij", self._Vh, X.reshape(n, 4, 3))
+                moved = float(np.sqrt(((P_new - P) ** 2).sum(axis=1)).max())
+                P = P_new
+                self.iterations.append({"stiffness": float(alpha), "inner": inner + 1,
+                                        "cg_steps": int(cg_steps), "moved": moved,
+                                        "matched": int((weight > 0).sum())})
+                if moved < self.tol:
+                    break
+        closest, weight, distance = self._correspondences(P)
+        self.transforms = X.reshape(n, 4, 3)
+        self.weights = self._source.to_input(weight)
+        self.distances = self._source.to_input(distance * self._scale, fill=np.inf)
+        self.timings.update({"correspondences": time_match, "solve": time_solve,
+                             "run": time.perf_counter() - t0})
+        report(progress, 1.0, "non-rigid ICP done")
+        out = self._input_V.copy()
+        kept = self._source.vertex_map >= 0
+        out[kept] = (P * self._scale + self._centre)[self._source.vertex_map[kept]]
+        return out
+
+
+def nonrigid_icp(source_V, source_F, target_V, target_F, *, stiffness=DEFAULT_STIFFNESS,
+                 progress=None, **options):
+    """One-off non-rigid ICP: `NonRigidICP(...).run(stiffness, progress)`.
+
+    Parameters
+    ----------
+    source_V : (n, 3) float
+    source_F : (m, 3) int
+    target_V : (p, 3) float
+    target_F : (q, 3) int
+    stiffness : sequence of float
+        Decreasing stiffness values (default: equally spaced from 2 to 1).
+    progress : callable, optional
+    **options
+        Passed to `NonRigidICP`.
+
+    Returns
+    -------
+    V : (n, 3) float
+        Deformed source vertices.
+    """
+    registration = NonRigidICP(source_V, source_F, target_V, target_F, **options)
+    return registration.run(stiffness=stiffness, progress=progress)
