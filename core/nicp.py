@@ -50,14 +50,57 @@ from .validate import validate_mesh, validate_points
 DEFAULT_STIFFNESS = (2.0, 5.0 / 3.0, 4.0 / 3.0, 1.0)
 
 
-def _boundary_faces(F, n):
-    """Per face, a (3,) bool: is the edge opposite corner k on the mesh boundary."""
+def boundary_edge_faces(F, n):
+    """Which edges of each face lie on the mesh boundary.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        Triangles.
+    n : int
+        Number of vertices.
+
+    Returns
+    -------
+    (m, 3) bool
+        Entry k is True when the edge opposite corner k is a boundary edge.
+    """
     edges = np.asarray(igl.boundary_facets(F)[0], dtype=np.int64).reshape(-1, 2)
     boundary_keys = np.sort(edges, axis=1) @ np.array([n, 1])
     out = np.zeros((len(F), 3), dtype=bool)
     for k in range(3):
         opposite = np.sort(F[:, [(k + 1) % 3, (k + 2) % 3]], axis=1) @ np.array([n, 1])
         out[:, k] = np.isin(opposite, boundary_keys)
+    return out
+
+
+def closest_on_boundary(V, F, boundary, face, closest):
+    """Whether closest points lie on a boundary edge of the mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    boundary : (m, 3) bool
+        From `boundary_edge_faces`.
+    face : (k,) int
+        Face holding each closest point.
+    closest : (k, 3) float
+        The closest points.
+
+    Returns
+    -------
+    (k,) bool
+    """
+    out = np.zeros(len(face), dtype=bool)
+    on_edge = boundary[face]
+    candidates = np.flatnonzero(on_edge.any(axis=1))
+    if len(candidates):
+        corners = V[F[face[candidates]]]
+        bary = np.asarray(igl.barycentric_coordinates(
+            closest[candidates], corners[:, 0].copy(), corners[:, 1].copy(), corners[:, 2].copy()
+        ))
+        out[candidates] = (on_edge[candidates] & (bary < 1e-6)).any(axis=1)
     return out
 
 
@@ -194,7 +237,7 @@ class NonRigidICP:
         self._tree.init(TV, target.F)
         self._target_normals = igl.per_face_normals(TV, target.F, np.array([0.0, 0.0, 1.0]))
         self._target_boundary = (
-            _boundary_faces(target.F, len(TV)) if self.exclude_boundary else None
+            boundary_edge_faces(target.F, len(TV)) if self.exclude_boundary else None
         )
         self.transforms = None
         self.weights = None
@@ -212,14 +255,8 @@ class NonRigidICP:
             cosine = np.einsum("ij,ij->i", normals, self._target_normals[face])
             weight[cosine < np.cos(np.radians(self.max_normal_angle))] = 0.0
         if self._target_boundary is not None:
-            on_edge = self._target_boundary[face]
-            if on_edge.any():
-                corners = self._TV[self._TF[face]]
-                bary = igl.barycentric_coordinates(
-                    closest, corners[:, 0].copy(), corners[:, 1].copy(), corners[:, 2].copy()
-                )
-                on_boundary = (on_edge & (np.asarray(bary) < 1e-6)).any(axis=1)
-                weight[on_boundary] = 0.0
+            weight[closest_on_boundary(self._TV, self._TF, self._target_boundary,
+                                       face, closest)] = 0.0
         return closest, weight, distance
 
     def _data_terms(self, closest, weight):
