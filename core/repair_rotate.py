@@ -68,13 +68,29 @@ class RotateRepair:
 
 
 class _CoverageGrid:
-    """Height bands x angular bins in the axis frame."""
+    """Surface cells in the axis frame: (layer, band) rows x angular bins.
 
-    def __init__(self, axis, heights, n_bands, n_bins):
+    Samples are split by the direction their normal faces: outward or inward
+    (walls, banded by height) and up or down (floors and rim tops, banded by
+    radius), so an inner wall does not count as covering a missing outer wall.
+    Cells are about two edges wide: fine enough to see the damage, coarse
+    enough that a whole surface leaves no cell empty. A sample covers the bins
+    within one edge length of arc on either side, so cells near the axis,
+    narrower than the mesh's edges, are not mistaken for holes.
+    """
+
+    def __init__(self, axis, V, edge):
         self.R = frame_from_axis(axis)
         self.point = axis.point
-        self.low, self.high = float(heights.min()), float(heights.max())
-        self.n_bands, self.n_bins = int(n_bands), int(n_bins)
+        self.edge = float(edge)
+        Q = self.local(V)
+        radius = np.hypot(Q[:, 0], Q[:, 2])
+        self.h_low, self.h_high = float(Q[:, 1].min()), float(Q[:, 1].max())
+        self.r_high = float(radius.max())
+        self.n_bins = int(np.clip(2 * np.pi * np.median(radius) / (2 * edge), 24, 360))
+        self.n_hbands = int(np.clip((self.h_high - self.h_low) / (2 * edge), 1, 200))
+        self.n_rbands = int(np.clip(self.r_high / (2 * edge), 1, 200))
+        self.n_rows = 2 * self.n_hbands + 2 * self.n_rbands
 
     def local(self, P):
         return (P - self.point) @ self.R.T
@@ -82,23 +98,57 @@ class _CoverageGrid:
     def world(self, Q):
         return Q @ self.R + self.point
 
-    def cells(self, P):
-        """Band and bin of each point (n, 3); band -1 outside the height range."""
-        Q = self.local(P)
-        span = max(self.high - self.low, 1e-300)
-        band = np.floor((Q[:, 1] - self.low) / span * self.n_bands).astype(np.int64)
-        band = np.where(band == self.n_bands, self.n_bands - 1, band)
-        band[(band < 0) | (band >= self.n_bands)] = -1
-        theta = np.mod(np.arctan2(Q[:, 2], Q[:, 0]), 2 * np.pi)
-        angular = np.minimum((theta / (2 * np.pi) * self.n_bins).astype(np.int64),
-                             self.n_bins - 1)
-        return band, angular
+    def cells(self, P, N):
+        """Row, bin, angular half-width (bins) and across-band coordinate of samples.
 
-    def occupancy(self, P):
-        grid = np.zeros((self.n_bands, self.n_bins), dtype=bool)
-        band, angular = self.cells(P)
-        inside = band >= 0
-        grid[band[inside], angular[inside]] = True
+        Parameters
+        ----------
+        P, N : (k, 3) float
+            Sample points and their unit normals.
+
+        Returns
+        -------
+        row, angular, spread : (k,) int
+            Row -1 marks samples outside the grid.
+        across : (k,) float
+            Radius for wall rows, height for floor rows.
+        """
+        Q = self.local(P)
+        NQ = N @ self.R.T
+        radius = np.hypot(Q[:, 0], Q[:, 2])
+        radial = (NQ[:, 0] * Q[:, 0] + NQ[:, 2] * Q[:, 2]) / np.maximum(radius, 1e-300)
+        axial = NQ[:, 1]
+        wall = np.abs(radial) >= np.abs(axial)
+
+        def band(x, low, high, n):
+            b = np.floor((x - low) / max(high - low, 1e-300) * n).astype(np.int64)
+            b = np.where(b == n, n - 1, b)
+            return np.where((b < 0) | (b >= n), -1, b)
+
+        hb = band(Q[:, 1], self.h_low, self.h_high, self.n_hbands)
+        rb = band(radius, 0.0, self.r_high, self.n_rbands)
+        hrow = np.where(radial >= 0, hb, hb + self.n_hbands)
+        rrow = 2 * self.n_hbands + np.where(axial >= 0, rb, rb + self.n_rbands)
+        row = np.where(wall, np.where(hb >= 0, hrow, -1), np.where(rb >= 0, rrow, -1))
+        theta = np.mod(np.arctan2(Q[:, 2], Q[:, 0]), 2 * np.pi)
+        width = 2 * np.pi / self.n_bins
+        angular = np.minimum((theta / width).astype(np.int64), self.n_bins - 1)
+        arc = self.edge / np.maximum(radius, 1e-300)
+        spread = np.minimum(np.floor(arc / width), self.n_bins // 2).astype(np.int64)
+        across = np.where(wall, radius, Q[:, 1])
+        return row, angular, spread, across
+
+    def occupancy(self, P, N, keep=None):
+        """(n_rows, n_bins) bool: cells the samples cover (`keep` (k,) bool selects)."""
+        grid = np.zeros((self.n_rows, self.n_bins), dtype=bool)
+        row, angular, spread, _ = self.cells(P, N)
+        inside = row >= 0 if keep is None else (row >= 0) & keep
+        row, angular, spread = row[inside], angular[inside], spread[inside]
+        grid[row, angular] = True
+        for offset in range(1, int(spread.max(initial=0)) + 1):
+            wide = spread >= offset
+            grid[row[wide], (angular[wide] + offset) % self.n_bins] = True
+            grid[row[wide], (angular[wide] - offset) % self.n_bins] = True
         return grid
 
     def rotate(self, P, angle):
@@ -112,8 +162,10 @@ class _CoverageGrid:
 
 
 def _samples(V, F):
-    """Vertices and face centroids: enough to mark every cell a surface crosses."""
-    return np.vstack([V, V[F].mean(axis=1)])
+    """Vertices and face centroids with their normals: enough to mark every cell crossed."""
+    VN = igl.per_vertex_normals(V, F)
+    FN = igl.per_face_normals(V, F, np.array([0.0, 0.0, 1.0]))
+    return np.vstack([V, V[F].mean(axis=1)]), np.vstack([VN, FN])
 
 
 def _circular_correlation(A, S):
@@ -270,31 +322,25 @@ def repair_rotate(
     edge = float(igl.avg_edge_length(OV, OF))
     SV, SF = _submesh(OV, OF, support_faces)
 
-    # Cells about two edges wide: fine enough to see the damage, coarse
-    # enough that the surface leaves no empty cell where it is whole.
-    heights = (SV - axis.point) @ axis.direction
-    radius = axis.distance_to_points(SV)
-    r_typical = float(np.median(radius))
-    n_bins = int(np.clip(2 * np.pi * r_typical / (2 * edge), 24, 360))
-    n_bands = int(np.clip((heights.max() - heights.min()) / (2 * edge), 1, 200))
-    grid = _CoverageGrid(axis, heights, n_bands, n_bins)
+    grid = _CoverageGrid(axis, SV, edge)
+    n_bins = grid.n_bins
 
-    # The original counts as covering a cell where it lies in the support's
-    # radial range for that band (a handle at another radius does not).
-    band_s, _ = grid.cells(SV)
-    r_low = np.full(n_bands, np.inf)
-    r_high = np.full(n_bands, -np.inf)
-    np.minimum.at(r_low, band_s[band_s >= 0], radius[band_s >= 0])
-    np.maximum.at(r_high, band_s[band_s >= 0], radius[band_s >= 0])
-    samples = _samples(OV, OF)
-    band_o, _ = grid.cells(samples)
-    r_o = axis.distance_to_points(samples)
+    # The original counts as covering a cell where it lies within the
+    # support's across-band range for that row (a handle elsewhere does not).
+    source_P, source_N = _samples(SV, SF)
+    row_s, _, _, across_s = grid.cells(source_P, source_N)
+    low = np.full(grid.n_rows, np.inf)
+    high = np.full(grid.n_rows, -np.inf)
+    np.minimum.at(low, row_s[row_s >= 0], across_s[row_s >= 0])
+    np.maximum.at(high, row_s[row_s >= 0], across_s[row_s >= 0])
+    original_P, original_N = _samples(OV, OF)
+    row_o, _, _, across_o = grid.cells(original_P, original_N)
     margin = 2 * edge
-    in_range = band_o >= 0
-    in_range[in_range] = (r_o[in_range] >= r_low[band_o[in_range]] - margin) & (
-        r_o[in_range] <= r_high[band_o[in_range]] + margin)
-    covered = grid.occupancy(samples[in_range])
-    source_cells = grid.occupancy(_samples(SV, SF))
+    safe_row = np.maximum(row_o, 0)
+    in_range = (row_o >= 0) & (across_o >= low[safe_row] - margin) & (
+        across_o <= high[safe_row] + margin)
+    covered = grid.occupancy(original_P, original_N, keep=in_range)
+    source_cells = grid.occupancy(source_P, source_N)
     active = np.repeat(source_cells.any(axis=1)[:, None], n_bins, axis=1)
     n_active = int(active.sum())
     coverage_before = float((covered & active).sum() / n_active)
@@ -303,6 +349,7 @@ def repair_rotate(
     margin_bins = max(1, int(np.ceil(overlap / 360.0 * n_bins)))
     fills = []
     angles = []
+    used_shifts = {0}
     target_V, target_F = OV, OF
     for copy_index in range(int(max_copies)):
         step_progress = sub_progress(progress, copy_index / max_copies,
@@ -310,7 +357,7 @@ def repair_rotate(
         report(step_progress, 0.0, f"rotate repair: choosing copy {copy_index + 1}")
         missing = active & ~covered
         gain = _circular_correlation(missing, source_cells)
-        gain[0] = 0
+        gain[sorted(used_shifts)] = 0
         best = int(gain.max())
         if best <= max(0, min_gain * n_active):
             break
@@ -321,13 +368,15 @@ def repair_rotate(
         held = overlap_cells[candidates]
         candidates = candidates[held >= 0.98 * held.max()]
         shift = _middle_of_widest_run(candidates, n_bins)
+        used_shifts.add(shift)
         angle = 2 * np.pi * shift / n_bins
 
         # The part of the rotated copy that lands in missing cells, plus a margin.
         CV = grid.rotate(SV, angle)
-        band_c, bin_c = grid.cells(CV[SF].mean(axis=1))
+        row_c, bin_c, _, _ = grid.cells(CV[SF].mean(axis=1),
+                                        igl.per_face_normals(CV, SF, np.array([0.0, 0.0, 1.0])))
         wanted = _dilate(missing, margin_bins, 1)
-        keep = (band_c >= 0) & wanted[np.maximum(band_c, 0), bin_c]
+        keep = (row_c >= 0) & wanted[np.maximum(row_c, 0), bin_c]
         CV, CF = _drop_crumbs(*_submesh(CV, SF, keep), min_faces=10)
         if len(CF) < 100:
             notes.append(f"stopped: the copy at {np.degrees(angle):.1f} deg adds too little")
@@ -362,8 +411,9 @@ def repair_rotate(
                          "existing surface only")
             break
 
-        grown = covered | grid.occupancy(_samples(FV, FF))
-        if (grown & active).sum() - (covered & active).sum() <= 0:
+        grown = covered | grid.occupancy(*_samples(FV, FF))
+        growth = int((grown & active).sum() - (covered & active).sum())
+        if growth <= 0:
             notes.append(f"stopped: the copy at {np.degrees(angle):.1f} deg did not grow coverage")
             break
         covered = grown
@@ -373,6 +423,9 @@ def repair_rotate(
         target_F = np.vstack([target_F, FF + (len(target_V) - len(FV))])
         report(step_progress, 1.0, f"rotate repair: placed copy {copy_index + 1} "
                f"at {angles[-1]:.1f} deg")
+        if growth < min_gain * n_active:
+            notes.append("stopped: coverage grows too little")
+            break
 
     offsets = np.cumsum([0] + [len(fv) for fv, _ in fills])
     fill_V = np.vstack([fv for fv, _ in fills]) if fills else np.zeros((0, 3))
