@@ -1,0 +1,142 @@
+import igl
+import numpy as np
+import pytest
+
+from core.nicp import NonRigidICP, nonrigid_icp
+from core.synthetic import make_pot
+
+
+@pytest.fixture(scope="module")
+def pot():
+    return make_pot("vase", rng=0, n_vertices=4000, irregular=True)
+
+
+def diagonal(V):
+    return float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+
+
+def surface_distance(P, V, F):
+    return np.sqrt(igl.point_mesh_squared_distance(P, V, F)[0])
+
+
+def bulged(pot, amplitude):
+    """The pot bent and bulged: a smooth radial swelling `amplitude` x diagonal at most."""
+    X = pot.V - pot.axis.point
+    height = X @ pot.axis.direction
+    radial = X - np.outer(height, pot.axis.direction)
+    radial /= np.maximum(np.linalg.norm(radial, axis=1), 1e-12)[:, None]
+    t = (height - height.min()) / np.ptp(height)
+    angle = np.arctan2(radial[:, 2], radial[:, 0])
+    swell = amplitude * diagonal(pot.V) * np.sin(np.pi * t) * (0.6 + 0.4 * np.cos(angle))
+    return pot.V + swell[:, None] * radial, swell
+
+
+def roughness(V, F, displacement):
+    """Size of the uniform Laplacian of a displacement field: large when it is not smooth."""
+    A = igl.adjacency_matrix(F).astype(float)
+    degree = np.asarray(A.sum(axis=1)).ravel()
+    return float(np.linalg.norm(displacement - (A @ displacement) / degree[:, None]))
+
+
+def test_recovers_a_smooth_deformation(pot):
+    source, bump = bulged(pot, 0.008)
+    before = surface_distance(source, pot.V, pot.F)
+    out = nonrigid_icp(source, pot.F, pot.V, pot.F)
+    after = surface_distance(out, pot.V, pot.F)
+    assert after.mean() < before.mean() / 10
+    assert after.max() < 0.25 * before.max()
+    # Closest points let vertices slide along the surface, but the swelling
+    # itself is undone: vertices end nearer their true places than they began.
+    moved = bump > 0.5 * bump.max()
+    error = np.linalg.norm(out[moved] - pot.V[moved], axis=1)
+    assert np.median(error) < 0.5 * np.median(bump[moved])
+
+
+def test_stiffness_trades_fit_for_smoothness(pot):
+    rng = np.random.default_rng(1)
+    diag = diagonal(pot.V)
+    # A noisy target: a stiff registration follows the shape, not the noise.
+    target = pot.V + rng.normal(scale=0.002 * diag, size=pot.V.shape)
+    results = {}
+    for stiffness in [(20.0,), (0.2,)]:
+        out = nonrigid_icp(pot.V, pot.F, target, pot.F, stiffness=stiffness,
+                           max_normal_angle=None)
+        results[stiffness[0]] = (roughness(pot.V, pot.F, out - pot.V),
+                                 surface_distance(out, target, pot.F).mean())
+    assert results[20.0][0] < 0.5 * results[0.2][0]
+    assert results[20.0][1] > results[0.2][1]
+
+
+def test_far_correspondences_are_ignored(pot):
+    diag = diagonal(pot.V)
+    # Farther than 1 % of the diagonal everywhere: nothing may collapse onto the target.
+    source = pot.V + np.array([1.2 * diag, 0.0, 0.0])
+    registration = NonRigidICP(source, pot.F, pot.V, pot.F)
+    out = registration.run()
+    assert np.abs(out - source).max() < 1e-6 * diag
+    assert not registration.weights.any()
+    # A source a few percent off is pulled in once the threshold allows it.
+    near = pot.V + np.array([0.0, 0.03 * diag, 0.0])
+    pulled = nonrigid_icp(near, pot.F, pot.V, pot.F, max_distance=0.1)
+    before = surface_distance(near, pot.V, pot.F).mean()
+    assert surface_distance(pulled, pot.V, pot.F).mean() < 0.2 * before
+
+
+def test_partial_overlap_keeps_new_geometry(pot):
+    """Only the part near the target is pulled; the rest follows smoothly, without collapsing."""
+    diag = diagonal(pot.V)
+    near = pot.V[:, 0] < 0
+    keep = near[pot.F].all(axis=1)
+    half_F = pot.F[keep]
+    source = pot.V + np.array([0.0, 0.004 * diag, 0.0])
+    out = nonrigid_icp(source, pot.F, pot.V, half_F)
+    far = pot.V[:, 0] > 0.3 * pot.V[:, 0].max()
+    # The far half keeps its shape: its displacement is nearly uniform.
+    displacement = out[far] - source[far]
+    assert np.linalg.norm(displacement - displacement.mean(axis=0), axis=1).max() < 0.004 * diag
+    assert surface_distance(out[far], pot.V, half_F).min() > 0.01 * diag
+
+
+def test_landmarks_pull_beyond_the_distance_threshold(pot):
+    diag = diagonal(pot.V)
+    source = pot.V + np.array([0.0, 0.0, 0.04 * diag])
+    index = np.random.default_rng(2).choice(len(pot.V), 20, replace=False)
+    out = nonrigid_icp(source, pot.F, pot.V, pot.F, landmarks=(index, pot.V[index]))
+    assert np.linalg.norm(out - pot.V, axis=1).mean() < 0.1 * 0.04 * diag
+
+
+def test_deterministic_and_inputs_untouched(pot):
+    source, _ = bulged(pot, 0.006)
+    source_copy, target_copy = source.copy(), pot.V.copy()
+    registration = NonRigidICP(source, pot.F, pot.V, pot.F)
+    first = registration.run()
+    second = registration.run()
+    third = nonrigid_icp(source, pot.F, pot.V, pot.F)
+    assert np.array_equal(first, second)
+    assert np.array_equal(first, third)
+    assert np.array_equal(source, source_copy) and np.array_equal(pot.V, target_copy)
+    assert registration.transforms.shape == (len(pot.V), 4, 3)
+    assert registration.iterations and registration.timings["run"] > 0
+
+
+def test_progress_is_reported(pot):
+    seen = []
+    nonrigid_icp(pot.V, pot.F, pot.V, pot.F, progress=lambda f, m: seen.append(f))
+    assert seen and all(0 <= f <= 1 for f in seen) and seen[-1] == 1.0
+
+
+def test_bad_input(pot):
+    with pytest.raises(ValueError, match="stiffness"):
+        NonRigidICP(pot.V, pot.F, pot.V, pot.F).run(stiffness=(1.0, -1.0))
+    with pytest.raises(ValueError, match="stiffness"):
+        NonRigidICP(pot.V, pot.F, pot.V, pot.F).run(stiffness=())
+    with pytest.raises(ValueError, match="max_distance"):
+        NonRigidICP(pot.V, pot.F, pot.V, pot.F, max_distance=0)
+    with pytest.raises(ValueError, match="landmarks"):
+        NonRigidICP(pot.V, pot.F, pot.V, pot.F, landmarks=([0, 1], pot.V[:3]))
+    bad = pot.V.copy()
+    bad[5] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        NonRigidICP(bad, pot.F, pot.V, pot.F)
+    with pytest.raises(ValueError, match="no faces"):
+        NonRigidICP(pot.V, pot.F, pot.V, np.zeros((0, 3), dtype=int))
