@@ -151,6 +151,20 @@ class _CoverageGrid:
             grid[row[wide], (angular[wide] - offset) % self.n_bins] = True
         return grid
 
+    def dilate(self, cells, angular, vertical):
+        """Grow (n_rows, n_bins) bool cells: circularly across bins, per layer across bands."""
+        out = cells.copy()
+        for k in range(1, angular + 1):
+            out |= np.roll(cells, k, axis=1) | np.roll(cells, -k, axis=1)
+        grown = out.copy()
+        h, r = self.n_hbands, self.n_rbands
+        for start, stop in ((0, h), (h, 2 * h), (2 * h, 2 * h + r), (2 * h + r, 2 * h + 2 * r)):
+            layer, source = grown[start:stop], out[start:stop]
+            for k in range(1, min(vertical, stop - start - 1) + 1):
+                layer[k:] |= source[:-k]
+                layer[:-k] |= source[k:]
+        return grown
+
     def rotate(self, P, angle):
         """Rotate points (n, 3) about the axis by `angle` radians (increasing bin index)."""
         Q = self.local(P)
@@ -187,18 +201,6 @@ def _middle_of_widest_run(candidates, n):
     begins, ends = edges[::2], edges[1::2]
     widest = int(np.argmax(ends - begins))
     return int(order[(begins[widest] + ends[widest] - 1) // 2])
-
-
-def _dilate(grid, angular, vertical):
-    """Boolean dilation, circular across bins, clipped across bands."""
-    out = grid.copy()
-    for k in range(1, angular + 1):
-        out |= np.roll(grid, k, axis=1) | np.roll(grid, -k, axis=1)
-    grown = out.copy()
-    for k in range(1, vertical + 1):
-        grown[k:] |= out[:-k]
-        grown[:-k] |= out[k:]
-    return grown
 
 
 def _submesh(V, F, keep_faces):
@@ -375,7 +377,7 @@ def repair_rotate(
         CV = grid.rotate(SV, angle)
         row_c, bin_c, _, _ = grid.cells(CV[SF].mean(axis=1),
                                         igl.per_face_normals(CV, SF, np.array([0.0, 0.0, 1.0])))
-        wanted = _dilate(missing, margin_bins, 1)
+        wanted = grid.dilate(missing, margin_bins, 1)
         keep = (row_c >= 0) & wanted[np.maximum(row_c, 0), bin_c]
         CV, CF = _drop_crumbs(*_submesh(CV, SF, keep), min_faces=10)
         if len(CF) < 100:
