@@ -1,0 +1,174 @@
+"""The missing piece alone, as a closed solid for 3D printing: completed solid minus original.
+
+libigl's Python package has no mesh booleans, and the damaged original is
+an open surface anyway, so the difference is taken on a voxel grid:
+
+- inside the completed solid: winding number above one half at the voxel
+  centres;
+- covered by the original: closer to its surface than a tolerance, or inside
+  it by winding number where it is closed enough for that to hold;
+- piece = inside solid and not covered; a morphological opening removes the
+  thin slivers left along the original's surface where the two do not match
+  exactly, and components below a minimum volume are dropped;
+- marching cubes of the (lightly blurred) occupancy, padded with empty
+  voxels, gives a closed surface.
+"""
+
+from __future__ import annotations
+
+import igl
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .completion import occupancy
+from .progress import report
+from .repair_revolve import is_watertight, signed_volume
+from .validate import validate_mesh
+
+
+def solid_thickness(V, F):
+    """Typical thickness of a thin-walled closed solid: twice its volume over its area."""
+    area = float(igl.doublearea(V, F).sum()) / 2.0
+    return 2.0 * abs(signed_volume(V, F)) / area
+
+
+def missing_piece(
+    solid_V,
+    solid_F,
+    original_V,
+    original_F,
+    *,
+    voxel=None,
+    tolerance=None,
+    min_volume=None,
+    progress=None,
+):
+    """The part of a completed solid that the original does not have, as a closed mesh.
+
+    Parameters
+    ----------
+    solid_V : (p, 3) float
+        Vertices of the completed solid (closed surface, or overlapping
+        closed parts).
+    solid_F : (q, 3) int
+        Its triangles.
+    original_V : (n, 3) float
+        Vertices of the damaged original (may be open).
+    original_F : (m, 3) int
+        Its triangles.
+    voxel : float, optional
+        Voxel edge length. Default: a fifth of the solid's typical wall
+        thickness, between 1/400 and 1/120 of the solid's diagonal.
+    tolerance : float, optional
+        Points closer than this to the original's surface count as original.
+        Default: one voxel. It is also the clearance left between the piece
+        and the break, which helps a printed piece fit.
+    min_volume : float, optional
+        Smaller parts of the piece are dropped. Default: 0.2 % of the
+        solid's volume, and never below 30 voxels.
+    progress : callable, optional
+        `progress(fraction, message)`; may raise `core.progress.Cancelled`.
+
+    Returns
+    -------
+    V : (a, 3) float
+        Vertices of the piece (empty if nothing is missing).
+    F : (b, 3) int
+        Its triangles: closed, edge-manifold, outward-oriented.
+
+    Raises
+    ------
+    ValueError
+        Bad meshes, or a piece that could not be made watertight.
+    """
+    solid = validate_mesh(solid_V, solid_F)
+    original = validate_mesh(original_V, original_F)
+    SV, SF = solid.V, solid.F
+    lo, hi = SV.min(axis=0), SV.max(axis=0)
+    diag = float(np.linalg.norm(hi - lo))
+    solid_volume = abs(signed_volume(SV, SF))
+    if voxel is None:
+        voxel = float(np.clip(solid_thickness(SV, SF) / 5.0, diag / 400.0, diag / 120.0))
+    voxel = float(voxel)
+    if not voxel > 0:
+        raise ValueError("voxel must be a positive length")
+    if tolerance is None:
+        tolerance = voxel
+    if min_volume is None:
+        min_volume = max(0.002 * solid_volume, 30 * voxel**3)
+
+    report(progress, 0.0, "where the original is missing")
+    # Only voxels near the part of the solid's surface that the original does
+    # not cover can belong to the piece: restrict all work to blocks there.
+    sqr, _, _ = igl.point_mesh_squared_distance(SV, original.V, original.F)
+    seeds = SV[sqr > tolerance**2]
+    if len(seeds) == 0:
+        report(progress, 1.0, "nothing is missing")
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    reach = solid_thickness(SV, SF) + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
+
+    pad = 2
+    counts = np.ceil((hi - lo) / voxel).astype(int) + 1 + 2 * pad
+    origin = lo - pad * voxel
+    block = 8
+    blocks = -(-counts // block)
+    block_centres = np.stack(
+        np.meshgrid(*[np.arange(b) for b in blocks], indexing="ij"), -1
+    ).reshape(-1, 3)
+    block_centres = origin + (block_centres + 0.5) * block * voxel
+    half_diagonal = 0.5 * np.sqrt(3.0) * block * voxel
+    near, _ = cKDTree(seeds).query(block_centres, distance_upper_bound=reach + half_diagonal)
+    active_blocks = np.isfinite(near).reshape(blocks)
+    active = np.repeat(np.repeat(np.repeat(active_blocks, block, 0), block, 1), block, 2)
+    active = active[: counts[0], : counts[1], : counts[2]]
+    ijk = np.argwhere(active)
+    centres = origin + ijk * voxel
+
+    report(progress, 0.1, "occupancy of the completed solid")
+    in_solid = occupancy(SV, SF, centres)
+    candidates = np.flatnonzero(in_solid)
+    report(progress, 0.5, "distance to the original")
+    sqr, _, _ = igl.point_mesh_squared_distance(centres[candidates], original.V, original.F)
+    covered = sqr < tolerance**2
+    report(progress, 0.7, "occupancy of the original")
+    rest = ~covered
+    covered[rest] = occupancy(original.V, original.F, centres[candidates[rest]])
+    piece = np.zeros(tuple(counts), dtype=bool)
+    inside_piece = ijk[candidates[~covered]]
+    piece[inside_piece[:, 0], inside_piece[:, 1], inside_piece[:, 2]] = True
+
+    report(progress, 0.8, "removing slivers")
+    piece = ndimage.binary_opening(piece, structure=ndimage.generate_binary_structure(3, 1))
+    labels, n_labels = ndimage.label(piece)
+    if n_labels:
+        sizes = np.bincount(labels.ravel())[1:] * voxel**3
+        big = np.flatnonzero(sizes >= min_volume) + 1
+        piece = np.isin(labels, big)
+    if not piece.any():
+        report(progress, 1.0, "nothing is missing")
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+
+    # Crop to the piece with empty layers all round, so that its surface closes.
+    found = np.argwhere(piece)
+    first = found.min(axis=0) - pad
+    last = found.max(axis=0) + pad + 1
+    piece = piece[first[0] : last[0], first[1] : last[1], first[2] : last[2]]
+    shape = np.array(piece.shape)
+    corner = origin + first * voxel
+
+    report(progress, 0.9, "surface of the piece")
+    field = ndimage.gaussian_filter(piece.astype(float), sigma=0.6)
+    # Marching cubes wants x fastest: transpose the (x, y, z) array to (z, y, x) order.
+    axes = [corner[k] + voxel * np.arange(shape[k]) for k in range(3)]
+    Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+    grid = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    values = np.ascontiguousarray(field.transpose(2, 1, 0)).ravel()
+    V, F, _ = igl.marching_cubes(values, grid, int(shape[0]), int(shape[1]), int(shape[2]), 0.5)
+    V, F = np.asarray(V), np.asarray(F, dtype=np.int64)
+    if signed_volume(V, F) < 0:
+        F = F[:, ::-1]
+    if not is_watertight(F):
+        raise ValueError("the missing piece could not be made watertight; try another voxel size")
+    report(progress, 1.0, "done")
+    return V, np.ascontiguousarray(F)

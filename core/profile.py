@@ -1,0 +1,515 @@
+"""The generating profile of a vessel: its wall cross-section in the (radius, height) half-plane.
+
+Every point of a surface of revolution maps to one point of its profile
+curve when written as (radius about the axis, height along it), whatever its
+angle. The supporting surface of a broken or partial vessel therefore traces
+the whole profile as long as each height is present at *some* angle. The
+extraction works on an occupancy image of those (r, h) samples:
+
+1. area-uniform samples of the supporting faces, so that an irregular
+   triangulation does not bias the result;
+2. outlier rejection by angular coverage: a (r, h) cell that only a narrow
+   range of angles reaches (a handle, a bump, a stray fragment) is not part
+   of the revolved body;
+3. the wall thickness from pairs of facing walls along the surface normal;
+4. a binary image of the samples mirrored across the axis, closed with a
+   disc of about the wall thickness (fills the wall between outer and inner
+   surface and bridges an open end) and hole-filled; the largest component
+   is the section;
+5. its boundary traced as a pixel polygon, smoothed, each vertex moved onto
+   a line fitted to the nearby samples (sub-pixel accuracy), simplified.
+
+Where the support is missing (a pot cut below the rim or above the base),
+the section is closed across the break by the closing of step 4: the profile
+ends where the evidence ends, with a flat face across the wall; no rim or
+base is invented. `complete_base=True` adds a flat base of the estimated
+wall thickness under a section that does not reach the axis at the bottom.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .axis import Axis, frame_from_axis
+from .validate import mesh_scale, validate_mesh
+
+ANGLE_BINS = 48
+AXIS_GAP = 0.25  # the base is extended to the axis across at most this share of the radius
+
+
+@dataclass
+class Profile:
+    """A closed generating profile in the (radius, height) half-plane of an axis.
+
+    Attributes
+    ----------
+    polygon : (k, 2) float
+        Vertices (r, h) of the wall cross-section, counter-clockwise (the
+        section lies to the left of each edge), first vertex not repeated.
+        `r >= 0`; vertices with `r == 0` lie on the axis (the base centre).
+        Heights are measured along `axis.direction` from `axis.point`.
+    height_range : (2,) float
+        Lowest and highest height of the section.
+    wall_thickness : float
+        Median distance between facing walls (outer/inner wall, base).
+    has_base : bool
+        The section reaches the axis in its lower half: the vessel is closed
+        at the bottom.
+    has_rim : bool
+        The section does not reach the axis in its upper half: the vessel is
+        open at the top.
+    spacing : float
+        Mean edge length of the source mesh; the resolution for revolving.
+    pixel : float
+        Pixel size of the occupancy image the profile was traced on.
+    angular_coverage : float
+        Median share of angles around the axis at which the support was
+        seen, over the profile (1 for an intact vessel, 0.5 for a half).
+    notes : list of str
+        What was done, in words.
+    """
+
+    polygon: np.ndarray
+    height_range: np.ndarray
+    wall_thickness: float
+    has_base: bool
+    has_rim: bool
+    spacing: float
+    pixel: float
+    angular_coverage: float
+    notes: list = field(default_factory=list)
+
+    @property
+    def area(self):
+        """Area of the section (shoelace formula)."""
+        r, h = self.polygon[:, 0], self.polygon[:, 1]
+        return 0.5 * float(np.sum(r * np.roll(h, -1) - np.roll(r, -1) * h))
+
+    def volume(self):
+        """Volume of the solid of revolution (Pappus: area times centroid path)."""
+        r, h = self.polygon[:, 0], self.polygon[:, 1]
+        r1, h1 = np.roll(r, -1), np.roll(h, -1)
+        cross = r * h1 - r1 * h
+        # Integral of r over the section, times 2 pi.
+        return float(np.pi * np.sum((r + r1) * cross) / 3.0)
+
+    def to_dict(self):
+        return {
+            "polygon": self.polygon.tolist(),
+            "height_range": [float(x) for x in self.height_range],
+            "wall_thickness": self.wall_thickness,
+            "has_base": self.has_base,
+            "has_rim": self.has_rim,
+            "spacing": self.spacing,
+            "pixel": self.pixel,
+            "angular_coverage": self.angular_coverage,
+            "notes": list(self.notes),
+        }
+
+
+def sample_surface(V, F, n, rng):
+    """Area-uniform random points on a triangle mesh.
+
+    Returns
+    -------
+    P : (n, 3) float
+        Points.
+    N : (n, 3) float
+        Unit normal of the face each point lies on.
+    """
+    A, B, C = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    cross = np.cross(B - A, C - A)
+    area = np.linalg.norm(cross, axis=1)
+    face = rng.choice(len(F), size=n, p=area / area.sum())
+    u, v = rng.random(n), rng.random(n)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    P = A[face] + u[:, None] * (B[face] - A[face]) + v[:, None] * (C[face] - A[face])
+    N = cross[face] / area[face, None]
+    return P, N
+
+
+def to_half_plane(P, N, axis: Axis):
+    """Radius, height, angle and the in-plane unit normal (n_r, n_h) of points with normals."""
+    R = frame_from_axis(axis)
+    Q = (P - axis.point) @ R.T
+    NQ = N @ R.T
+    r = np.hypot(Q[:, 0], Q[:, 2])
+    theta = np.arctan2(Q[:, 2], Q[:, 0])
+    n_r = NQ[:, 0] * np.cos(theta) + NQ[:, 2] * np.sin(theta)
+    n2 = np.stack([n_r, NQ[:, 1]], axis=1)
+    return r, Q[:, 1], theta, n2
+
+
+def coverage_filter(r, h, theta, cell):
+    """Keep samples whose (r, h) cell is seen over a broad range of angles.
+
+    Returns the keep mask (n,) and the median angular coverage of kept cells.
+    """
+    ir = np.floor(r / cell).astype(np.int64)
+    ih = np.floor((h - h.min()) / cell).astype(np.int64)
+    it = np.minimum((theta + np.pi) / (2 * np.pi) * ANGLE_BINS, ANGLE_BINS - 1).astype(np.int64)
+    cell_id = ir * (ih.max() + 1) + ih
+    cells, inverse = np.unique(cell_id, return_inverse=True)
+    # Number of distinct angle bins per cell.
+    pairs = np.unique(inverse * ANGLE_BINS + it)
+    seen = np.bincount(pairs // ANGLE_BINS, minlength=len(cells))
+    threshold = max(3, 0.25 * np.percentile(seen, 90))
+    keep_cell = seen >= threshold
+    coverage = float(np.median(seen[keep_cell])) / ANGLE_BINS if keep_cell.any() else 0.0
+    return keep_cell[inverse], coverage
+
+
+def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
+    """Median distance from a sample to the nearest facing wall along its normal.
+
+    Parameters
+    ----------
+    rh : (n, 2) float
+        Samples in the half-plane.
+    n2 : (n, 2) float
+        Their in-plane normals (any sign, not necessarily unit).
+    diag : float
+        Length scale of the mesh.
+
+    Returns
+    -------
+    float or None
+        None when no two facing walls were found (a single sheet).
+    """
+    length = np.linalg.norm(n2, axis=1)
+    usable = np.flatnonzero(length > 0.5)
+    if len(usable) < 50:
+        return None
+    if len(usable) > n_points:
+        usable = rng.choice(usable, n_points, replace=False)
+    pts = rh[usable]
+    nrm = n2[usable] / length[usable, None]
+    tree = cKDTree(pts)
+    reach = 0.15 * diag
+    queries = rng.choice(len(pts), min(n_queries, len(pts)), replace=False)
+    lateral_tol = 2e-3 * diag
+    found = []
+    for q in queries:
+        idx = np.asarray(tree.query_ball_point(pts[q], reach))
+        d = pts[idx] - pts[q]
+        along = d @ nrm[q]
+        lateral = np.abs(d[:, 0] * nrm[q, 1] - d[:, 1] * nrm[q, 0])
+        facing = np.abs(nrm[idx] @ nrm[q]) > 0.7
+        ok = facing & (lateral < lateral_tol) & (np.abs(along) > 2 * lateral_tol)
+        if ok.any():
+            found.append(np.abs(along[ok]).min())
+    if len(found) < 20:
+        return None
+    return float(np.median(found))
+
+
+def extend_base_to_axis(B, min_run, max_gap):
+    """Continue rows of a base that stops short of the axis horizontally to it.
+
+    A row counts as base if its run of section pixels nearest to the axis
+    starts within `max_gap` columns of it and is at least `min_run` columns
+    long (a wall seen in section is only its thickness long, a base spans
+    the radius). Returns the new image and the number of rows extended.
+    """
+    B = B.copy()
+    has = B.any(axis=1)
+    start = np.where(has, np.argmax(B, axis=1), B.shape[1])
+    # Length of the run that begins at `start`.
+    after = np.where(np.arange(B.shape[1])[None, :] >= start[:, None], ~B, False)
+    stop = np.where(after.any(axis=1), np.argmax(after, axis=1), B.shape[1])
+    rows = np.flatnonzero(has & (start > 0) & (start <= max_gap) & (stop - start >= min_run))
+    for row in rows:
+        B[row, : start[row]] = True
+    return B, len(rows)
+
+
+def trace_boundary(B):
+    """The outer boundary of a binary image region as a closed pixel-corner loop.
+
+    Parameters
+    ----------
+    B : (ny, nx) bool
+        One 4-connected region without holes or diagonal-only pixel contacts;
+        row index = height, column index = radius.
+
+    Returns
+    -------
+    (k, 2) int
+        Corners (column, row), counter-clockwise (region on the left).
+    """
+    P = np.pad(B, 1)
+    nx = P.shape[1]
+    i, j = np.nonzero(P)
+    width = nx + 1
+    starts, ends = [], []
+    # For each side facing an empty pixel, a directed edge with the region on its left.
+    for di, dj, a, b in (
+        (-1, 0, (0, 0), (0, 1)),
+        (0, 1, (0, 1), (1, 1)),
+        (1, 0, (1, 1), (1, 0)),
+        (0, -1, (1, 0), (0, 0)),
+    ):
+        side = ~P[i + di, j + dj]
+        starts.append((i[side] + a[0]) * width + j[side] + a[1])
+        ends.append((i[side] + b[0]) * width + j[side] + b[1])
+    starts, ends = np.concatenate(starts), np.concatenate(ends)
+    following = dict(zip(starts.tolist(), ends.tolist(), strict=True))
+    loop = [int(starts[0])]
+    while True:
+        nxt = following[loop[-1]]
+        if nxt == loop[0]:
+            break
+        loop.append(nxt)
+    loop = np.asarray(loop)
+    # Back to unpadded image corner coordinates.
+    return np.stack([loop % width - 1, loop // width - 1], axis=1)
+
+
+def remove_diagonal_contacts(B):
+    """Fill pixels so that no two pixels touch only at a corner (the loop is then unique)."""
+    B = B.copy()
+    while True:
+        a, b, c, d = B[:-1, :-1], B[:-1, 1:], B[1:, :-1], B[1:, 1:]
+        bad = (a & d & ~b & ~c) | (b & c & ~a & ~d)
+        if not bad.any():
+            return B
+        ii, jj = np.nonzero(bad)
+        B[ii, jj] = B[ii, jj + 1] = B[ii + 1, jj] = B[ii + 1, jj + 1] = True
+
+
+def douglas_peucker_closed(X, tol, keep):
+    """Simplify a closed polyline, keeping the vertices flagged in `keep` (k,) bool.
+
+    Returns the (k,) bool mask of the vertices kept.
+    """
+    k = len(X)
+    anchors = np.flatnonzero(keep)
+    if len(anchors) < 2:
+        far = int(np.argmax(np.linalg.norm(X - X[0], axis=1)))
+        anchors = np.unique(np.concatenate([anchors, [0, far]]))
+    kept = np.zeros(k, dtype=bool)
+    kept[anchors] = True
+    stack = [(anchors[n], anchors[(n + 1) % len(anchors)]) for n in range(len(anchors))]
+    while stack:
+        s, e = stack.pop()
+        span = (np.arange(s + 1, s + ((e - s) % k))) % k
+        if len(span) == 0:
+            continue
+        d = X[e] - X[s]
+        length = np.linalg.norm(d)
+        rel = X[span] - X[s]
+        if length > 0:
+            dist = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]) / length
+        else:
+            dist = np.linalg.norm(rel, axis=1)
+        worst = int(np.argmax(dist))
+        if dist[worst] > tol:
+            m = int(span[worst])
+            kept[m] = True
+            stack.extend([(s, m), (m, e)])
+    return kept
+
+
+def subdivide_closed(X, on_axis, max_length):
+    """Split edges longer than `max_length`, except along the axis."""
+    out, flags = [], []
+    k = len(X)
+    for n in range(k):
+        a, b = X[n], X[(n + 1) % k]
+        out.append(a)
+        flags.append(on_axis[n])
+        if on_axis[n] and on_axis[(n + 1) % k]:
+            continue
+        pieces = int(np.ceil(np.linalg.norm(b - a) / max_length))
+        for t in np.arange(1, pieces) / max(pieces, 1):
+            out.append(a + t * (b - a))
+            flags.append(False)
+    return np.asarray(out), np.asarray(flags)
+
+
+def fit_to_samples(X, movable, tree, rh, radius, min_samples=6):
+    """Move each movable vertex onto the principal line of the samples around it."""
+    dist, idx = tree.query(X[movable], k=32, distance_upper_bound=radius)
+    valid = np.isfinite(dist)
+    count = valid.sum(axis=1)
+    idx = np.where(valid, idx, 0)
+    pts = rh[idx]
+    w = valid[..., None].astype(float)
+    mean = (pts * w).sum(axis=1) / np.maximum(count, 1)[:, None]
+    d = (pts - mean[:, None, :]) * w
+    cov = np.einsum("kni,knj->kij", d, d)
+    _, vecs = np.linalg.eigh(cov)
+    tangent = vecs[:, :, 1]
+    rel = X[movable] - mean
+    projected = mean + (rel * tangent).sum(axis=1)[:, None] * tangent
+    ok = count >= min_samples
+    Y = X.copy()
+    rows = np.flatnonzero(movable)[ok]
+    Y[rows] = projected[ok]
+    return Y
+
+
+def extract_profile(
+    V,
+    F,
+    axis: Axis,
+    support_mask=None,
+    *,
+    rng=None,
+    n_samples=200_000,
+    complete_base=False,
+):
+    """Extract the closed generating profile of a vessel from its supporting surface.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices.
+    F : (m, 3) int
+        Triangles.
+    axis : Axis
+        The generator axis.
+    support_mask : (n,) bool, optional
+        Vertices on the symmetric support; faces with all three vertices
+        supporting are used. None uses the whole mesh.
+    rng : int or numpy.random.Generator, optional
+        Seed for the surface sampling.
+    n_samples : int
+        Number of random surface samples.
+    complete_base : bool
+        If the section does not reach the axis at the bottom (the base is
+        missing from the evidence), add a flat base of the estimated wall
+        thickness under the lowest part of the wall.
+
+    Returns
+    -------
+    Profile
+
+    Raises
+    ------
+    ValueError
+        Bad mesh, a support mask of the wrong length, too little support, or
+        no closed section could be formed.
+    """
+    rng = np.random.default_rng(rng)
+    n_input = len(np.asarray(V))
+    clean = validate_mesh(V, F)
+    Vc, Fc = clean.V, clean.F
+    diag, spacing = mesh_scale(Vc, Fc)
+    notes = []
+    if support_mask is not None:
+        mask = np.asarray(support_mask, dtype=bool).ravel()
+        if len(mask) != n_input:
+            raise ValueError(
+                f"support_mask has {len(mask)} entries but the mesh has {n_input} vertices"
+            )
+        on_clean = np.zeros(len(Vc), dtype=bool)
+        kept = clean.vertex_map >= 0
+        on_clean[clean.vertex_map[kept]] = mask[kept]
+        Fc = Fc[on_clean[Fc].all(axis=1)]
+        if len(Fc) < 50:
+            raise ValueError(
+                f"only {len(Fc)} faces lie on the symmetric support: "
+                "too little to extract a profile"
+            )
+
+    P, N = sample_surface(Vc, Fc, int(n_samples), rng)
+    r, h, theta, n2 = to_half_plane(P, N, axis)
+    keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
+    if (~keep).any():
+        notes.append(f"rejected {100 * (~keep).mean():.1f} % of samples seen at few angles")
+    r, h, n2 = r[keep], h[keep], n2[keep]
+    rh = np.stack([r, h], axis=1)
+
+    thickness = estimate_wall_thickness(rh, n2, diag, rng)
+    if thickness is None:
+        thickness = 0.02 * diag
+        notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
+    pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
+    close_radius = 0.75 * thickness
+
+    # Image of the samples mirrored across the axis; r = 0 is a pixel edge.
+    pad = close_radius + 4 * pixel
+    half = int(np.ceil((r.max() + pad) / pixel))
+    h0 = h.min() - pad
+    rows = int(np.ceil((h.max() + pad - h0) / pixel))
+    col = np.floor(r / pixel).astype(np.int64)
+    row = np.floor((h - h0) / pixel).astype(np.int64)
+    image = np.zeros((rows, 2 * half), dtype=bool)
+    image[row, half + col] = True
+    image[row, half - 1 - col] = True
+
+    # Closing by a disc (via distance transforms: exact discs of any radius).
+    grown = ndimage.distance_transform_edt(~image) <= close_radius / pixel
+    closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
+    closed |= image
+    section = ndimage.binary_fill_holes(closed)
+
+    # The mirror image only served to close the section across the axis.
+    labels, n_labels = ndimage.label(section[:, half:])
+    if n_labels == 0:
+        raise ValueError("no section could be formed from the support")
+    sizes = np.bincount(labels.ravel())[1:]
+    right = labels == 1 + int(np.argmax(sizes))
+    if n_labels > 1:
+        notes.append(f"kept the largest of {n_labels} separate section parts")
+
+    right, extended = extend_base_to_axis(
+        right, 3.0 * thickness / pixel, AXIS_GAP * r.max() / pixel
+    )
+    if extended:
+        notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
+    low_rows = np.flatnonzero(right.any(axis=1))
+    bottom, top = low_rows.min(), low_rows.max()
+    mid = (bottom + top) / 2.0
+    reaches_axis = np.flatnonzero(right[:, 0])
+    has_base = bool(np.any(reaches_axis < mid))
+    if complete_base and not has_base:
+        base_rows = max(2, round(thickness / pixel))
+        band = right[bottom : bottom + base_rows, :]
+        outer = int(np.flatnonzero(band.any(axis=0)).max())
+        right = right.copy()
+        right[bottom : bottom + base_rows, : outer + 1] = True
+        right = ndimage.binary_fill_holes(right)
+        reaches_axis = np.flatnonzero(right[:, 0])
+        has_base = True
+        notes.append("added a flat base: the support does not reach the base")
+    has_rim = not bool(np.any(reaches_axis > mid))
+
+    right = ndimage.binary_fill_holes(remove_diagonal_contacts(right))
+    corners = trace_boundary(right)
+    X = np.stack([corners[:, 0] * pixel, h0 + corners[:, 1] * pixel], axis=1)
+    on_axis = corners[:, 0] == 0
+
+    # Smooth away the staircase (closed loop), keeping axis vertices on the axis.
+    X = ndimage.gaussian_filter1d(X, sigma=1.5, axis=0, mode="wrap")
+    X[on_axis, 0] = 0.0
+    X[:, 0] = np.maximum(X[:, 0], 0.0)
+    tree = cKDTree(rh)
+    X = fit_to_samples(X, ~on_axis, tree, rh, radius=3.0 * pixel)
+    X[:, 0] = np.maximum(X[:, 0], 0.0)
+
+    run_ends = on_axis & ~(np.roll(on_axis, 1) & np.roll(on_axis, -1))
+    kept = douglas_peucker_closed(X, 0.2 * pixel, run_ends)
+    X, on_axis = X[kept], on_axis[kept]
+    X, on_axis = subdivide_closed(X, on_axis, spacing)
+    X[on_axis, 0] = 0.0
+    polygon = X
+    if not np.isfinite(polygon).all() or len(polygon) < 3:
+        raise ValueError("the extracted profile is degenerate")
+    return Profile(
+        polygon=polygon,
+        height_range=np.array([polygon[:, 1].min(), polygon[:, 1].max()]),
+        wall_thickness=float(thickness),
+        has_base=has_base,
+        has_rim=has_rim,
+        spacing=float(spacing),
+        pixel=pixel,
+        angular_coverage=coverage,
+        notes=notes,
+    )

@@ -1,0 +1,150 @@
+import numpy as np
+import pytest
+
+from core.axis import Axis
+from core.profile import extract_profile
+from core.repair_revolve import revolve_profile
+
+WALL = 0.04
+
+
+def vase_section(n=80):
+    """A vase wall section (r, h), counter-clockwise: base, outer wall, rim, inner wall."""
+    h = np.linspace(0.0, 1.0, n)
+    r_out = 0.3 + 0.12 * np.sin(1.3 * np.pi * h)
+    outer = np.stack([r_out, h], axis=1)
+    inner = np.stack([r_out - WALL, h], axis=1)[::-1]
+    inner = inner[inner[:, 1] >= WALL]
+    bottom = np.stack([np.linspace(0.0, r_out[0], 20, endpoint=False), np.zeros(20)], axis=1)
+    top = np.stack([np.linspace(inner[-1, 0], 0.0, 20)[1:], np.full(19, WALL)], axis=1)
+    return np.concatenate([bottom, outer, inner, top])
+
+
+def jitter_angles(V, axis, rng, amount=0.3):
+    """Move vertices around the axis by random small angles: irregular, still on the surface."""
+    p = V - axis.point
+    h = p @ axis.direction
+    radial = p - np.outer(h, axis.direction)
+    u = np.cross(axis.direction, radial)
+    angle = amount * rng.uniform(-1, 1, len(V)) * 2 * np.pi / 100
+    return axis.point + np.outer(h, axis.direction) + radial * np.cos(angle)[:, None] + u * np.sin(
+        angle
+    )[:, None]
+
+
+def vase_mesh(rng=0, segments=100):
+    axis = Axis([0.0, 1.0, 0.0], [0.0, 0.0, 0.0])
+    section = vase_section()
+    V, F = revolve_profile(section, axis, segments=segments)
+    return jitter_angles(V, axis, np.random.default_rng(rng)), F, axis, section
+
+
+def dense(polygon, n=4000):
+    """Points evenly spaced along a closed polygon."""
+    P = np.asarray(polygon)
+    Q = np.roll(P, -1, axis=0)
+    seg = np.linalg.norm(Q - P, axis=1)
+    s = np.linspace(0, seg.sum(), n, endpoint=False)
+    i = np.searchsorted(np.cumsum(seg), s, side="right")
+    t = (s - np.concatenate([[0], np.cumsum(seg)])[i]) / seg[i]
+    return P[i] + t[:, None] * (Q[i] - P[i])
+
+
+def hausdorff(A, B):
+    from scipy.spatial import cKDTree
+
+    a, b = dense(A), dense(B)
+    return max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max())
+
+
+def test_profile_of_a_surface_of_revolution_matches_its_generator():
+    V, F, axis, section = vase_mesh()
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    profile = extract_profile(V, F, axis, rng=0, n_samples=100_000)
+    assert hausdorff(profile.polygon, section) < 0.01 * diag
+    assert profile.has_base and profile.has_rim
+    assert profile.wall_thickness == pytest.approx(WALL, rel=0.2)
+    true_area = 0.5 * np.sum(section[:, 0] * np.roll(section[:, 1], -1)
+                             - np.roll(section[:, 0], -1) * section[:, 1])
+    assert profile.area == pytest.approx(true_area, rel=0.03)
+    assert profile.angular_coverage > 0.9
+    # Counter-clockwise, radii non-negative, the base centre on the axis.
+    assert profile.area > 0 and (profile.polygon[:, 0] >= 0).all()
+    assert (profile.polygon[:, 0] == 0).sum() >= 2
+
+
+def test_same_seed_same_profile_and_any_pose():
+    V, F, axis, section = vase_mesh()
+    a = extract_profile(V, F, axis, rng=3, n_samples=50_000)
+    b = extract_profile(V, F, axis, rng=3, n_samples=50_000)
+    np.testing.assert_array_equal(a.polygon, b.polygon)
+    # A rigid motion of mesh and axis together leaves the profile where it was.
+    angle = 0.7
+    R = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    A = np.eye(4)
+    A[:3, :3], A[:3, 3] = R, [0.3, -1.0, 2.0]
+    moved = axis.transformed(A)
+    c = extract_profile(V @ R.T + A[:3, 3], F, moved, rng=3, n_samples=50_000)
+    # Heights are measured from the axis point, which moved with the mesh.
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    assert hausdorff(c.polygon, section) < 0.01 * diag
+
+
+def test_half_a_vessel_gives_the_whole_profile():
+    V, F, axis, section = vase_mesh(rng=1)
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    half = V[:, 0] > 0.05
+    profile = extract_profile(V, F, axis, half, rng=0, n_samples=100_000)
+    assert hausdorff(profile.polygon, section) < 0.01 * diag
+    assert 0.4 < profile.angular_coverage < 0.6
+
+
+def test_a_handle_outside_the_support_is_rejected():
+    V, F, axis, section = vase_mesh(rng=2)
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    # A closed handle: a small tube bent along the outside of the wall at one angle.
+    t = np.linspace(0, np.pi, 40)
+    s = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    centre = np.stack([0.42 + 0.15 * np.sin(t), 0.5 + 0.2 * np.cos(t), np.zeros_like(t)], 1)
+    T, S = np.meshgrid(np.arange(40), np.arange(12), indexing="ij")
+    tube = centre[T] + 0.03 * np.stack(
+        [np.cos(s)[S] * np.sin(t)[T], np.cos(s)[S] * np.cos(t)[T], np.sin(s)[S]], -1
+    )
+    HV = tube.reshape(-1, 3)
+    a = (T[:-1] * 12 + S[:-1]).ravel()
+    b = (T[:-1] * 12 + (S[:-1] + 1) % 12).ravel()
+    c, d = b + 12, a + 12
+    HF = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]) + len(V)
+    V2, F2 = np.concatenate([V, HV]), np.concatenate([F, HF])
+    with_handle = extract_profile(V2, F2, axis, rng=0, n_samples=100_000)
+    assert hausdorff(with_handle.polygon, section) < 0.01 * diag
+    assert with_handle.polygon[:, 0].max() < section[:, 0].max() + 0.01 * diag
+    assert any("few angles" in note for note in with_handle.notes)
+
+
+def test_missing_base_is_closed_across_the_break_or_completed_on_request():
+    V, F, axis, section = vase_mesh(rng=4)
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    upper = V[:, 1] > 0.4
+    profile = extract_profile(V, F, axis, upper, rng=0, n_samples=100_000)
+    assert not profile.has_base and profile.has_rim
+    assert profile.height_range[0] == pytest.approx(0.4, abs=0.02)
+    # Everything extracted lies on or between the true walls above the break.
+    truth_above = section[section[:, 1] > 0.38]
+    assert (profile.polygon[:, 0] > 0.15).all()
+    assert hausdorff(profile.polygon[profile.polygon[:, 1] > 0.45],
+                     truth_above[truth_above[:, 1] > 0.45]) < 0.02 * diag
+    completed = extract_profile(V, F, axis, upper, rng=0, n_samples=100_000, complete_base=True)
+    assert completed.has_base
+    assert completed.area > profile.area
+    assert (completed.polygon[:, 0] == 0).any()
+
+
+def test_bad_input():
+    V, F, axis, _ = vase_mesh()
+    with pytest.raises(ValueError, match="support_mask"):
+        extract_profile(V, F, axis, np.ones(10, dtype=bool))
+    with pytest.raises(ValueError, match="support"):
+        extract_profile(V, F, axis, np.zeros(len(V), dtype=bool))
+    with pytest.raises(ValueError):
+        extract_profile(V[:, :2], F, axis)
