@@ -1,0 +1,55 @@
+import igl
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import connected_components
+from vessels import remove_ball, vase_mesh
+
+from core.completion import occupancy
+from core.piece import missing_piece
+from core.repair_revolve import is_watertight, signed_volume
+
+
+@pytest.fixture(scope="module")
+def broken_vase():
+    V, F, axis, _ = vase_mesh(rng=6, segments=90)
+    centre, radius = np.array([0.42, 0.55, 0.0]), 0.15
+    BV, BF = remove_ball(V, F, centre, radius)
+    return V, F, BV, BF, centre, radius
+
+
+def removed_volume(V, F, centre, radius, rng=0):
+    rng = np.random.default_rng(rng)
+    pts = centre + rng.uniform(-radius, radius, (200_000, 3))
+    pts = pts[np.linalg.norm(pts - centre, axis=1) < radius]
+    return occupancy(V, F, pts).mean() * 4 / 3 * np.pi * radius**3
+
+
+def test_piece_is_watertight_and_fills_the_hole(broken_vase):
+    V, F, BV, BF, centre, radius = broken_vase
+    PV, PF = missing_piece(V, F, BV, BF)
+    assert is_watertight(PF)
+    assert igl.is_edge_manifold(PF)[0]
+    assert signed_volume(PV, PF) > 0
+    # One piece, no slivers along the intact wall.
+    adjacency = igl.adjacency_matrix(PF)
+    assert connected_components(adjacency, directed=False)[0] == 1
+    # It lies where the missing part was and has about its volume (less a
+    # clearance of one voxel along the break).
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    assert np.linalg.norm(PV - centre, axis=1).max() < radius + 0.01 * diag
+    truth = removed_volume(V, F, centre, radius)
+    assert 0.7 * truth < signed_volume(PV, PF) < 1.05 * truth
+
+
+def test_nothing_missing_gives_an_empty_piece(broken_vase):
+    V, F = broken_vase[:2]
+    PV, PF = missing_piece(V, F, V, F)
+    assert PV.shape == (0, 3) and PF.shape == (0, 3)
+
+
+def test_piece_rejects_bad_input(broken_vase):
+    V, F, BV, BF = broken_vase[:4]
+    with pytest.raises(ValueError):
+        missing_piece(V, F, BV[:, :2], BF)
+    with pytest.raises(ValueError):
+        missing_piece(V, F, BV, BF, voxel=-1.0)
