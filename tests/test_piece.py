@@ -11,7 +11,7 @@ from core.repair_revolve import is_watertight, signed_volume
 
 @pytest.fixture(scope="module")
 def broken_vase():
-    V, F, axis, _ = vase_mesh(rng=6, segments=90)
+    V, F, _, _ = vase_mesh(rng=6, segments=90)
     centre, radius = np.array([0.42, 0.55, 0.0]), 0.15
     BV, BF = remove_ball(V, F, centre, radius)
     return V, F, BV, BF, centre, radius
