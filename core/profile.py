@@ -15,7 +15,8 @@ extraction works on an occupancy image of those (r, h) samples:
 4. a binary image of the samples mirrored across the axis, closed with a
    disc of about the wall thickness (fills the wall between outer and inner
    surface and bridges an open end) and hole-filled; the largest component
-   is the section;
+   is the section; a base that stops short of the axis (its centre broken
+   away) is continued horizontally to the axis;
 5. its boundary traced as a pixel polygon, smoothed, each vertex moved onto
    a line fitted to the nearby samples (sub-pixel accuracy), simplified.
 
@@ -38,7 +39,7 @@ from .axis import Axis, frame_from_axis
 from .validate import mesh_scale, validate_mesh
 
 ANGLE_BINS = 48
-AXIS_GAP = 0.25  # the base is extended to the axis across at most this share of the radius
+AXIS_GAP = 0.5  # the base is extended to the axis across at most this share of the radius
 
 
 @dataclass
@@ -208,24 +209,31 @@ def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
     return float(np.median(found))
 
 
-def extend_base_to_axis(B, min_run, max_gap):
-    """Continue rows of a base that stops short of the axis horizontally to it.
+def extend_base_to_axis(B, max_gap, near_bottom, reach):
+    """Continue a base that stops short of the axis horizontally to it.
 
-    A row counts as base if its run of section pixels nearest to the axis
-    starts within `max_gap` columns of it and is at least `min_run` columns
-    long (a wall seen in section is only its thickness long, a base spans
-    the radius). Returns the new image and the number of rows extended.
+    The innermost end of the lower half of the section counts as a broken
+    base if it lies within `max_gap` columns of the axis and within
+    `near_bottom` rows of the section's lowest row (a wall seen in section
+    ends far from the axis, or high above the bottom). Every row from the
+    lowest up to that end whose section starts within `reach` columns of the
+    innermost end is filled to the axis, which keeps the base's thickness.
+    Returns the new image and the number of rows extended.
     """
+    rows = np.flatnonzero(B.any(axis=1))
+    if len(rows) == 0:
+        return B, 0
+    lower = rows[rows <= (rows.min() + rows.max()) / 2]
+    start = np.argmax(B[lower], axis=1)
+    innermost = start.min()
+    end_top = lower[start <= innermost + 2].max()
+    if innermost == 0 or innermost > max_gap or end_top > rows.min() + near_bottom:
+        return B, 0
+    band = (lower <= end_top) & (start <= innermost + reach)
     B = B.copy()
-    has = B.any(axis=1)
-    start = np.where(has, np.argmax(B, axis=1), B.shape[1])
-    # Length of the run that begins at `start`.
-    after = np.where(np.arange(B.shape[1])[None, :] >= start[:, None], ~B, False)
-    stop = np.where(after.any(axis=1), np.argmax(after, axis=1), B.shape[1])
-    rows = np.flatnonzero(has & (start > 0) & (start <= max_gap) & (stop - start >= min_run))
-    for row in rows:
-        B[row, : start[row]] = True
-    return B, len(rows)
+    for row, first in zip(lower[band], start[band], strict=True):
+        B[row, :first] = True
+    return B, int(band.sum())
 
 
 def trace_boundary(B):
@@ -431,7 +439,9 @@ def extract_profile(
         thickness = 0.02 * diag
         notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
     pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
-    close_radius = 0.75 * thickness
+    # Wide enough to fill a floor of twice the wall thickness and to bridge a
+    # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
+    close_radius = 1.1 * thickness
 
     # Image of the samples mirrored across the axis; r = 0 is a pixel edge.
     pad = close_radius + 4 * pixel
@@ -460,7 +470,7 @@ def extract_profile(
         notes.append(f"kept the largest of {n_labels} separate section parts")
 
     right, extended = extend_base_to_axis(
-        right, 3.0 * thickness / pixel, AXIS_GAP * r.max() / pixel
+        right, AXIS_GAP * r.max() / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel
     )
     if extended:
         notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
