@@ -58,8 +58,8 @@ def missing_piece(
     original_F : (m, 3) int
         Its triangles.
     voxel : float, optional
-        Voxel edge length. Default: a fifth of the solid's typical wall
-        thickness, between 1/400 and 1/120 of the solid's diagonal.
+        Voxel edge length. Default: a quarter of the solid's typical wall
+        thickness, between 1/300 and 1/100 of the solid's diagonal.
     tolerance : float, optional
         Points closer than this to the original's surface count as original.
         Default: one voxel. It is also the clearance left between the piece
@@ -89,7 +89,7 @@ def missing_piece(
     diag = float(np.linalg.norm(hi - lo))
     solid_volume = abs(signed_volume(SV, SF))
     if voxel is None:
-        voxel = float(np.clip(solid_thickness(SV, SF) / 5.0, diag / 400.0, diag / 120.0))
+        voxel = float(np.clip(solid_thickness(SV, SF) / 4.0, diag / 300.0, diag / 100.0))
     voxel = float(voxel)
     if not voxel > 0:
         raise ValueError("voxel must be a positive length")
@@ -108,22 +108,26 @@ def missing_piece(
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     reach = solid_thickness(SV, SF) + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
 
+    # The grid spans only the seeds' surroundings (two empty layers all round).
     pad = 2
+    tree = cKDTree(seeds)
+    lo = np.maximum(lo, seeds.min(axis=0) - reach)
+    hi = np.minimum(hi, seeds.max(axis=0) + reach)
     counts = np.ceil((hi - lo) / voxel).astype(int) + 1 + 2 * pad
     origin = lo - pad * voxel
-    block = 8
+    block = 4
     blocks = -(-counts // block)
-    block_centres = np.stack(
-        np.meshgrid(*[np.arange(b) for b in blocks], indexing="ij"), -1
-    ).reshape(-1, 3)
-    block_centres = origin + (block_centres + 0.5) * block * voxel
+    block_ijk = np.stack(np.meshgrid(*[np.arange(b) for b in blocks], indexing="ij"), -1)
+    block_centres = origin + (block_ijk.reshape(-1, 3) + 0.5) * block * voxel - 0.5 * voxel
     half_diagonal = 0.5 * np.sqrt(3.0) * block * voxel
-    near, _ = cKDTree(seeds).query(block_centres, distance_upper_bound=reach + half_diagonal)
-    active_blocks = np.isfinite(near).reshape(blocks)
-    active = np.repeat(np.repeat(np.repeat(active_blocks, block, 0), block, 1), block, 2)
-    active = active[: counts[0], : counts[1], : counts[2]]
-    ijk = np.argwhere(active)
+    near, _ = tree.query(block_centres, distance_upper_bound=reach + half_diagonal)
+    active_blocks = np.flatnonzero(np.isfinite(near))
+    offsets = np.stack(np.meshgrid(*[np.arange(block)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    ijk = (block_ijk.reshape(-1, 3)[active_blocks][:, None, :] * block + offsets).reshape(-1, 3)
+    ijk = ijk[(ijk < counts).all(axis=1)]
     centres = origin + ijk * voxel
+    close, _ = tree.query(centres, distance_upper_bound=reach)
+    ijk, centres = ijk[np.isfinite(close)], centres[np.isfinite(close)]
 
     report(progress, 0.1, "occupancy of the completed solid")
     in_solid = occupancy(SV, SF, centres)

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import cKDTree
+from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .axis import Axis, frame_from_axis
 from .validate import mesh_scale, validate_mesh
@@ -149,6 +149,11 @@ def to_half_plane(P, N, axis: Axis):
 def coverage_filter(r, h, theta, cell):
     """Keep samples whose (r, h) cell is seen over a broad range of angles.
 
+    A cell is rejected when only a few angles (a handle, a bump, a handle's
+    root on the wall) reach it, unless a revolved surface at its radius
+    would give it too few samples to tell (near the axis, where a cell's
+    ring has little area).
+
     Returns the keep mask (n,) and the median angular coverage of kept cells.
     """
     ir = np.floor(r / cell).astype(np.int64)
@@ -159,8 +164,13 @@ def coverage_filter(r, h, theta, cell):
     # Number of distinct angle bins per cell.
     pairs = np.unique(inverse * ANGLE_BINS + it)
     seen = np.bincount(pairs // ANGLE_BINS, minlength=len(cells))
-    threshold = max(3, 0.25 * np.percentile(seen, 90))
-    keep_cell = seen >= threshold
+    count = np.bincount(inverse, minlength=len(cells))
+    threshold = max(4, 0.12 * np.percentile(seen, 90))
+    broad = seen >= threshold
+    # Samples per cell of a surface of revolution grow with the radius.
+    radius = (cells // (ih.max() + 1) + 0.5) * cell
+    per_radius = np.median(count[broad] / radius[broad]) if broad.any() else 0.0
+    keep_cell = broad | (per_radius * radius < 3 * threshold)
     coverage = float(np.median(seen[keep_cell])) / ANGLE_BINS if keep_cell.any() else 0.0
     return keep_cell[inverse], coverage
 
@@ -207,6 +217,53 @@ def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
     if len(found) < 20:
         return None
     return float(np.median(found))
+
+
+def bridge_parts(B, thickness, min_share=0.05):
+    """Join the sizeable separate parts of a section into one, across the gaps between them.
+
+    A band of the vessel that is missing at every angle splits the section.
+    Each part of at least `min_share` of the largest part's area is joined to
+    the growing section by the convex hull of the two facing ends (the
+    pixels of each within the gap plus 1.5 `thickness` of the other): a
+    straight wall across the gap. Smaller parts are dropped.
+
+    Returns
+    -------
+    B : (ny, nx) bool
+        One region.
+    gaps : list of float
+        The gaps bridged, in pixels.
+    dropped : int
+        Number of parts dropped.
+    """
+    labels, n_labels = ndimage.label(B)
+    if n_labels == 0:
+        raise ValueError("no section could be formed from the support")
+    sizes = np.bincount(labels.ravel())[1:]
+    order = np.argsort(sizes)[::-1]
+    result = labels == 1 + order[0]
+    gaps = []
+    big = [k for k in order[1:] if sizes[k] >= min_share * sizes[order[0]]]
+    for k in big:
+        part = labels == 1 + k
+        to_result = ndimage.distance_transform_edt(~result)
+        to_part = ndimage.distance_transform_edt(~part)
+        gap = float(to_result[part].min())
+        reach = gap + 1.5 * thickness
+        ends = np.argwhere((result & (to_part <= reach)) | (part & (to_result <= reach)))
+        lo, hi = ends.min(axis=0), ends.max(axis=0) + 1
+        box = np.stack(
+            np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij"), -1
+        ).reshape(-1, 2)
+        try:
+            inside = Delaunay(ends).find_simplex(box) >= 0
+        except QhullError:  # the ends are collinear: the pixels themselves bridge
+            inside = np.zeros(len(box), dtype=bool)
+        result |= part
+        result[box[inside, 0], box[inside, 1]] = True
+        gaps.append(gap)
+    return result, gaps, n_labels - 1 - len(big)
 
 
 def extend_base_to_axis(B, max_gap, near_bottom, reach):
@@ -429,9 +486,7 @@ def extract_profile(
     P, N = sample_surface(Vc, Fc, int(n_samples), rng)
     r, h, theta, n2 = to_half_plane(P, N, axis)
     keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
-    if (~keep).any():
-        notes.append(f"rejected {100 * (~keep).mean():.1f} % of samples seen at few angles")
-    r, h, n2 = r[keep], h[keep], n2[keep]
+    r, h, theta, n2 = r[keep], h[keep], theta[keep], n2[keep]
     rh = np.stack([r, h], axis=1)
 
     thickness = estimate_wall_thickness(rh, n2, diag, rng)
@@ -439,6 +494,12 @@ def extract_profile(
         thickness = 0.02 * diag
         notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
     pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
+    # Again at a quarter of the wall thickness: a handle's root is a bump on the wall.
+    fine, _ = coverage_filter(r, h, theta, 2.0 * pixel)
+    rejected = 1.0 - keep.mean() * fine.mean()
+    if rejected > 0:
+        notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
+    r, h, rh = r[fine], h[fine], rh[fine]
     # Wide enough to fill a floor of twice the wall thickness and to bridge a
     # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
     close_radius = 1.1 * thickness
@@ -461,13 +522,14 @@ def extract_profile(
     section = ndimage.binary_fill_holes(closed)
 
     # The mirror image only served to close the section across the axis.
-    labels, n_labels = ndimage.label(section[:, half:])
-    if n_labels == 0:
-        raise ValueError("no section could be formed from the support")
-    sizes = np.bincount(labels.ravel())[1:]
-    right = labels == 1 + int(np.argmax(sizes))
-    if n_labels > 1:
-        notes.append(f"kept the largest of {n_labels} separate section parts")
+    right, gaps, dropped = bridge_parts(section[:, half:], thickness / pixel)
+    for gap in gaps:
+        notes.append(
+            f"bridged a gap of {gap * pixel:.4g} between section parts with a straight wall "
+            "(no angle shows it)"
+        )
+    if dropped:
+        notes.append(f"dropped {dropped} small separate section parts")
 
     right, extended = extend_base_to_axis(
         right, AXIS_GAP * r.max() / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel

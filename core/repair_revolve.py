@@ -36,6 +36,12 @@ class RevolveRepair:
         Vertices of the fill: the part of the solid not covered by the input.
     fill_F : (t, 3) int
         Its triangles (an open surface patch, possibly several).
+    repaired_V : (p + n, 3) float
+        The repaired object: the solid and the (cleaned) input side by side.
+    repaired_F : (q + m, 3) int
+        Its triangles. Overlapping parts, not merged: the inside is well
+        defined by winding number (the solid is closed) and handles and
+        surface detail of the input are kept.
     profile : Profile
         The profile that was revolved.
     timings : dict
@@ -48,6 +54,8 @@ class RevolveRepair:
     solid_F: np.ndarray
     fill_V: np.ndarray
     fill_F: np.ndarray
+    repaired_V: np.ndarray
+    repaired_F: np.ndarray
     profile: Profile
     timings: dict
     notes: list = field(default_factory=list)
@@ -257,6 +265,8 @@ def repair_revolve(
         solid_F=solid_F,
         fill_V=fill_V,
         fill_F=fill_F,
+        repaired_V=np.concatenate([solid_V, clean.V]),
+        repaired_F=np.concatenate([solid_F, clean.F + len(solid_V)]),
         profile=profile,
         timings=timings,
         notes=notes,

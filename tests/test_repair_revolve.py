@@ -74,6 +74,9 @@ def test_repair_of_a_broken_vase_restores_the_solid_and_fills_the_hole():
     hole_area = (igl.doublearea(V, F).sum() - igl.doublearea(BV, BF).sum()) / 2
     assert 0.5 * hole_area < fill_area < 1.1 * hole_area
     assert set(result.timings) == {"profile", "revolve", "fill"}
+    # The repaired output keeps the input beside the solid.
+    assert len(result.repaired_F) == len(result.solid_F) + len(BF)
+    assert len(result.repaired_V) == len(result.solid_V) + len(BV)
     # Default resolution follows the input's mean edge length.
     edge = igl.avg_edge_length(BV, BF)
     assert 0.3 * edge < igl.avg_edge_length(result.solid_V, result.solid_F) < 3 * edge
