@@ -1,0 +1,271 @@
+"""Repair of a damaged vessel from its axis and symmetric support: one entry point.
+
+Two ways to complete what is missing, both from the same input (a mesh, its
+generator axis and the mask of its axially symmetric region):
+
+- ``mode="rotate"`` (the paper, section 5): rotated copies of the support
+  blended onto the surface by non-rigid ICP (`core.repair_rotate`);
+- ``mode="revolve"``: the profile extracted from the support revolved into
+  a complete idealised vessel (`core.repair_revolve`), which also restores a
+  rim or base missing all round.
+
+Optionally the missing piece alone, as a watertight solid for 3D printing
+(`core.piece.missing_piece`: the completed solid minus the original), and
+the profile (`core.profile.extract_profile`) for a drawing.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .axis import Axis
+from .piece import missing_piece
+from .profile import Profile, extract_profile
+from .progress import report, sub_progress
+from .repair_revolve import repair_revolve
+from .repair_rotate import repair_rotate
+from .validate import validate_mesh
+
+MODES = ("rotate", "revolve")
+_MODE_FUNCTIONS = {"rotate": repair_rotate, "revolve": repair_revolve}
+# Keyword arguments `repair` sets itself; the rest of each function's keywords are options.
+_FIXED = {"rng", "progress", "support_mask"}
+
+
+def mode_options(mode):
+    """Names of the tuning options `repair(..., mode=mode, **options)` accepts."""
+    if mode not in _MODE_FUNCTIONS:
+        raise ValueError(f"unknown repair mode {mode!r}: use one of {', '.join(MODES)}")
+    signature = inspect.signature(_MODE_FUNCTIONS[mode])
+    return tuple(name for name, p in signature.parameters.items()
+                 if p.kind is p.KEYWORD_ONLY and name not in _FIXED)
+
+
+@dataclass
+class RepairResult:
+    """What `repair` produced, in the input's coordinates.
+
+    Attributes
+    ----------
+    mode : str
+        "rotate" or "revolve".
+    axis : Axis
+        The axis the repair used.
+    fill : tuple of (k, 3) float and (l, 3) int
+        The new geometry only (an open surface patch, possibly several);
+        empty arrays if nothing was missing.
+    repaired : tuple of (p, 3) float and (q, 3) int
+        One mesh whose inside is well defined by winding number: the
+        original with the fill (rotate), or the revolved solid beside the
+        original (revolve; overlapping closed parts, so handles and surface
+        detail are kept). This is what the completion measure scores.
+    piece : tuple of (a, 3) float and (b, 3) int, or None
+        The missing part alone as a closed, outward-oriented solid (empty
+        arrays if nothing is missing); None unless asked for.
+    profile : Profile or None
+        The extracted profile (always for revolve; for rotate when asked for).
+    solid : tuple of (s, 3) float and (t, 3) int, or None
+        The revolved solid alone (revolve mode), else None.
+    coverage : tuple of float, or None
+        Covered share of the surface cells before and after (rotate mode).
+    timings : dict of str to float
+        Seconds per stage, and "total".
+    notes : list of str
+        What was done, in words.
+    """
+
+    mode: str
+    axis: Axis
+    fill: tuple
+    repaired: tuple
+    piece: tuple | None = None
+    profile: Profile | None = None
+    solid: tuple | None = None
+    coverage: tuple | None = None
+    timings: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def summary(self):
+        """A short dictionary for reports: sizes, coverage, timings, notes."""
+        sizes = {"fill": self.fill, "repaired": self.repaired, "piece": self.piece}
+        doc = {
+            "mode": self.mode,
+            "axis": self.axis.to_dict(),
+            "meshes": {name: None if mesh is None else
+                       {"vertices": len(mesh[0]), "faces": len(mesh[1])}
+                       for name, mesh in sizes.items()},
+            "timings": {k: round(float(v), 4) for k, v in self.timings.items()},
+            "notes": list(self.notes),
+        }
+        if self.coverage is not None:
+            doc["coverage"] = {"before": round(self.coverage[0], 4),
+                               "after": round(self.coverage[1], 4)}
+        if self.profile is not None:
+            doc["profile"] = {"vertices": len(self.profile.polygon),
+                              "wall_thickness": float(self.profile.wall_thickness),
+                              "has_base": bool(self.profile.has_base),
+                              "has_rim": bool(self.profile.has_rim)}
+        return doc
+
+
+class Repairer:
+    """A validated mesh with its axis and support, ready to be repaired in either mode.
+
+    Validation and the mapping of the support onto the cleaned mesh are done
+    once; `run` may then be called for each mode or set of options.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices of the damaged object.
+    F : (m, 3) int
+        Its triangles.
+    axis : Axis
+        Its generator axis.
+    support_mask : (n,) bool or 0/1
+        Input vertices on the axially symmetric region (the support).
+
+    Raises
+    ------
+    ValueError
+        A mesh `core.validate.validate_mesh` rejects, an axis that is not an
+        `Axis`, or a support mask of the wrong length, not boolean, or empty.
+    """
+
+    def __init__(self, V, F, axis, support_mask):
+        self.clean = validate_mesh(V, F)
+        if not isinstance(axis, Axis):
+            raise ValueError("axis must be a core.axis.Axis (a direction and a point)")
+        self.axis = axis
+        n_input = len(self.clean.vertex_map)
+        mask = np.asarray(support_mask)
+        if mask.shape != (n_input,):
+            raise ValueError(f"the support mask must hold one value per vertex ({n_input}); "
+                             f"got shape {mask.shape}")
+        if mask.dtype != bool:
+            if not np.isin(mask, (0, 1)).all():
+                raise ValueError("the support mask must be boolean (or 0/1)")
+            mask = mask.astype(bool)
+        if not mask.any():
+            raise ValueError("the support mask is empty: no vertex is marked as symmetric")
+        kept = self.clean.vertex_map >= 0
+        # A cleaned vertex supports if any input vertex merged into it does.
+        self.support = np.zeros(len(self.clean.V), dtype=bool)
+        self.support[self.clean.vertex_map[kept & mask]] = True
+        if not self.support.any():
+            raise ValueError("the support mask marks only vertices that no triangle uses")
+
+    def run(self, *, mode="rotate", want_piece=False, want_profile=False, rng=None,
+            progress=None, **options):
+        """Repair in `mode`; see `repair` for the parameters and the result."""
+        allowed = mode_options(mode)
+        unknown = sorted(set(options) - set(allowed))
+        if unknown:
+            raise ValueError(f"unknown option(s) for {mode} mode: {', '.join(unknown)} "
+                             f"(accepted: {', '.join(allowed)})")
+        rng = np.random.default_rng(rng)
+        V, F, axis = self.clean.V, self.clean.F, self.axis
+        notes = list(self.clean.notes)
+        timings = {}
+        t_start = time.perf_counter()
+        # Shares of the progress bar: the repair, then the profile and the piece if asked.
+        extra_profile = want_profile and mode == "rotate"
+        stop_repair = 0.6 if want_piece else 0.9 if extra_profile else 1.0
+        stop_profile = stop_repair + (0.1 if extra_profile else 0.0)
+        repair_progress = sub_progress(progress, 0.0, stop_repair)
+        report(progress, 0.0, f"{mode} repair")
+
+        solid = coverage = profile = None
+        if mode == "rotate":
+            done = repair_rotate(V, F, axis, self.support, rng=rng, progress=repair_progress,
+                                 **options)
+            fill = (done.fill_V, done.fill_F)
+            repaired = (done.repaired_V, done.repaired_F)
+            completed = repaired
+            coverage = (float(done.coverage_before), float(done.coverage_after))
+        else:
+            done = repair_revolve(V, F, axis, self.support, rng=rng, progress=repair_progress,
+                                  **options)
+            fill = (done.fill_V, done.fill_F)
+            repaired = (done.repaired_V, done.repaired_F)
+            solid = completed = (done.solid_V, done.solid_F)
+            profile = done.profile
+        notes += [n for n in done.notes if n not in notes]
+        timings.update({f"{mode}: {k}": float(v) for k, v in done.timings.items()
+                        if k != "total"})
+        timings[mode] = time.perf_counter() - t_start
+
+        if extra_profile:
+            t = time.perf_counter()
+            report(progress, stop_repair, "extracting the profile")
+            profile = extract_profile(V, F, axis, self.support, rng=rng)
+            timings["profile"] = time.perf_counter() - t
+
+        piece = None
+        if want_piece:
+            t = time.perf_counter()
+            # The completed solid minus the original: for rotate mode the original
+            # with its fill, whose inside the winding number defines where the fill
+            # closes the holes.
+            piece = missing_piece(*completed, V, F,
+                                  progress=sub_progress(progress, stop_profile, 1.0))
+            timings["piece"] = time.perf_counter() - t
+            if len(piece[1]) == 0:
+                notes.append("no missing piece: the completed solid adds nothing printable")
+            else:
+                notes.append(f"missing piece: {len(piece[1])} triangles, watertight")
+        timings["total"] = time.perf_counter() - t_start
+        report(progress, 1.0, "repair done")
+        return RepairResult(mode=mode, axis=axis, fill=fill, repaired=repaired, piece=piece,
+                            profile=profile, solid=solid, coverage=coverage, timings=timings,
+                            notes=notes)
+
+
+def repair(V, F, axis, support_mask, *, mode="rotate", want_piece=False, want_profile=False,
+           rng=None, progress=None, **options):
+    """Complete a damaged vessel from its axis and symmetric support.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices of the damaged object (never modified).
+    F : (m, 3) int
+        Its triangles.
+    axis : Axis
+        The generator axis (for example `core.detect.detect_axis(...).axis`).
+    support_mask : (n,) bool or 0/1
+        Input vertices on the axially symmetric region; only this region is
+        copied (rotate) or profiled (revolve), so handles stay out.
+    mode : {"rotate", "revolve"}
+        Rotated copies blended by non-rigid ICP (the paper), or the revolved
+        profile (also completes a base or rim missing all round).
+    want_piece : bool
+        Also compute the missing piece as a watertight solid.
+    want_profile : bool
+        Also extract the profile in rotate mode (revolve always has it).
+    rng : None, int or numpy.random.Generator
+        Seed; same seed, same repair.
+    progress : callable, optional
+        ``progress(fraction, message)``; may raise `core.progress.Cancelled`.
+    **options
+        Tuning options of the mode's algorithm (`mode_options(mode)` lists
+        them: e.g. ``max_copies`` or ``stiffness`` for rotate, ``segments``
+        or ``complete_base`` for revolve).
+
+    Returns
+    -------
+    RepairResult
+
+    Raises
+    ------
+    ValueError
+        Bad mesh, axis, support mask or option (see `Repairer`), an unknown
+        mode, or a support too small to repair from.
+    """
+    return Repairer(V, F, axis, support_mask).run(
+        mode=mode, want_piece=want_piece, want_profile=want_profile, rng=rng,
+        progress=progress, **options)
