@@ -350,10 +350,14 @@ class NonRigidICP:
         damping = 1e-4 * self._area
         self.iterations = []
         time_solve = time_match = 0.0
+        precondition, factored_alpha = None, None
         for s_index, alpha in enumerate(stiffness):
             stiffness_L = (alpha * self.stiffness_length) ** 2 * self._laplacian
             stiffness_K = sp.kron(stiffness_L, sp.diags(self._G2), format="csr")
-            precondition = None
+            # The factorisation is only a preconditioner: keep it while the
+            # stiffness term it was made with is within a factor of two.
+            if precondition is not None and (factored_alpha / alpha) ** 2 > 2.0:
+                precondition = None
             for inner in range(self.max_inner):
                 report(progress, (s_index + inner / self.max_inner) / len(stiffness),
                        f"non-rigid ICP: stiffness {alpha:.3g}, iteration {inner + 1}")
@@ -364,6 +368,7 @@ class NonRigidICP:
                 t = time.perf_counter()
                 if precondition is None:
                     precondition = self._preconditioner(stiffness_L, c, damping)
+                    factored_alpha = alpha
                 K = self._normal_matrix(stiffness_K, c, damping)
                 B = (self._Vh[:, :, None] * (c[:, None] * U)[:, None, :]).reshape(4 * n, 3)
                 B += np.repeat(damping, 4)[:, None] * X
