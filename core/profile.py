@@ -15,7 +15,10 @@ extraction works on an occupancy image of those (r, h) samples:
 4. a binary image of the samples mirrored across the axis, closed with a
    disc of about the wall thickness (fills the wall between outer and inner
    surface and bridges an open end) and hole-filled; the largest component
-   is the section; a base that stops short of the axis (its centre broken
+   is the section; a stretch thinner than 0.6 wall thicknesses (a wall seen
+   from one side only) is given the wall thickness behind its samples, and
+   separate parts are joined by straight walls across the gaps; a base
+   that stops short of the axis (its centre broken
    away) is continued horizontally to the axis;
 5. its boundary traced as a pixel polygon, smoothed, each vertex moved onto
    a line fitted to the nearby samples (sub-pixel accuracy), simplified.
@@ -217,6 +220,63 @@ def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
     if len(found) < 20:
         return None
     return float(np.median(found))
+
+
+def outward_sign(rh, n2, bins=50):
+    """+1 or -1 if the normals mostly point out of or into the material, else 0.
+
+    The outermost sample at each height lies on the outer wall, whose outward
+    normal points away from the axis.
+    """
+    h = rh[:, 1]
+    edges = np.linspace(h.min(), h.max(), bins + 1)
+    which = np.clip(np.searchsorted(edges, h) - 1, 0, bins - 1)
+    order = np.lexsort((rh[:, 0], which))
+    last = np.r_[which[order][1:] != which[order][:-1], True]
+    outer = order[last]
+    n_r = n2[outer, 0]
+    n_r = n_r[np.abs(n_r) > 0.3]
+    if len(n_r) < 10:
+        return 0
+    agree = np.mean(n_r > 0)
+    return 1 if agree > 0.7 else -1 if agree < 0.3 else 0
+
+
+def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_samples=20):
+    """Give a wall seen from one side only (the other missing at every angle) its thickness.
+
+    Stretches of the section thinner than 0.6 wall thicknesses are such
+    walls. Behind each of their samples, against its outward normal, the
+    wall thickness is added. Needs consistently oriented normals; without
+    them nothing is done.
+
+    Returns the new mirrored section image and the number of samples used.
+    """
+    sign = outward_sign(rh, n2)
+    if sign == 0:
+        return section, 0
+    radius = 0.3 * thickness / pixel
+    core = ndimage.distance_transform_edt(section) > radius
+    thin = section & ~(ndimage.distance_transform_edt(~core) <= radius)
+    col = np.floor(rh[:, 0] / pixel).astype(np.int64)
+    row = np.floor((rh[:, 1] - h0) / pixel).astype(np.int64)
+    on_thin = thin[row, half + col] & (np.linalg.norm(n2, axis=1) > 0.5)
+    if on_thin.sum() < min_samples:
+        return section, 0
+    normal = sign * n2[on_thin] / np.linalg.norm(n2[on_thin], axis=1, keepdims=True)
+    steps = np.linspace(0.0, thickness, int(np.ceil(2 * thickness / pixel)) + 1)
+    behind = rh[on_thin][:, None, :] - steps[None, :, None] * normal[:, None, :]
+    behind = behind.reshape(-1, 2)
+    behind = behind[behind[:, 0] >= 0]
+    col = np.floor(behind[:, 0] / pixel).astype(np.int64)
+    row = np.floor((behind[:, 1] - h0) / pixel).astype(np.int64)
+    ok = (row >= 0) & (row < section.shape[0]) & (col < half)
+    added = np.zeros_like(section)
+    added[row[ok], half + col[ok]] = True
+    added[row[ok], half - 1 - col[ok]] = True
+    # The added strips are only as solid as their sample spacing: close them.
+    added = ndimage.binary_closing(added, iterations=2)
+    return ndimage.binary_fill_holes(section | added), int(on_thin.sum())
 
 
 def bridge_parts(B, thickness, min_share=0.05):
@@ -499,7 +559,7 @@ def extract_profile(
     rejected = 1.0 - keep.mean() * fine.mean()
     if rejected > 0:
         notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
-    r, h, rh = r[fine], h[fine], rh[fine]
+    r, h, rh, n2 = r[fine], h[fine], rh[fine], n2[fine]
     # Wide enough to fill a floor of twice the wall thickness and to bridge a
     # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
     close_radius = 1.1 * thickness
@@ -520,6 +580,11 @@ def extract_profile(
     closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
     closed |= image
     section = ndimage.binary_fill_holes(closed)
+    section, thickened = thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0)
+    if thickened:
+        notes.append(
+            f"gave {thickened} samples of a wall seen from one side only the wall thickness"
+        )
 
     # The mirror image only served to close the section across the axis.
     right, gaps, dropped = bridge_parts(section[:, half:], thickness / pixel)

@@ -96,3 +96,35 @@ def test_bad_input():
         extract_profile(V, F, axis, np.zeros(len(V), dtype=bool))
     with pytest.raises(ValueError):
         extract_profile(V[:, :2], F, axis)
+
+
+def test_a_band_missing_all_round_is_bridged_by_a_straight_wall():
+    V, F, axis, section = vase_mesh(rng=8)
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    outside_band = (V[:, 1] < 0.5) | (V[:, 1] > 0.62)
+    profile = extract_profile(V, F, axis, outside_band, rng=0, n_samples=100_000)
+    assert any("bridged" in note for note in profile.notes)
+    assert profile.height_range == pytest.approx([0.0, 1.0], abs=0.01)
+    assert profile.has_base and profile.has_rim
+    # The gentle wall of this vase is nearly straight across the band.
+    assert hausdorff(profile.polygon, section) < 0.015 * diag
+
+
+def test_a_wall_seen_from_one_side_only_gets_the_wall_thickness():
+    V, F, axis, section = vase_mesh(rng=9)
+    diag = np.linalg.norm(V.max(0) - V.min(0))
+    # Strip the outer wall, all round, over a band of heights; the inner wall stays.
+    centroid = V[F].mean(axis=1)
+    radius = np.hypot(centroid[:, 0], centroid[:, 2])
+    h = centroid[:, 1]
+    r_mid = 0.3 + 0.12 * np.sin(1.3 * np.pi * h) - WALL / 2
+    outer_band = (h > 0.45) & (h < 0.6) & (radius > r_mid)
+    kept = F[~outer_band]
+    used, inverse = np.unique(kept.ravel(), return_inverse=True)
+    BV, BF = V[used], inverse.reshape(kept.shape)
+    profile = extract_profile(BV, BF, axis, rng=0, n_samples=100_000)
+    assert any("one side only" in note for note in profile.notes)
+    assert hausdorff(profile.polygon, section) < 0.01 * diag
+    true_area = 0.5 * np.sum(section[:, 0] * np.roll(section[:, 1], -1)
+                             - np.roll(section[:, 0], -1) * section[:, 1])
+    assert profile.area == pytest.approx(true_area, rel=0.05)
