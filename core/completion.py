@@ -13,7 +13,7 @@ import igl
 import numpy as np
 
 from .progress import report
-from .validate import validate_mesh
+from .validate import validate_mesh, validate_points
 
 INSIDE = 0.5
 
@@ -84,10 +84,12 @@ class CompletionReference:
         -------
         float
         """
-        V = np.asarray(V, dtype=float)
-        F = np.asarray(F, dtype=np.int64)
+        V = validate_points(V, "repaired V")
+        F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
         if len(F) == 0:
             return 0.0
+        if F.min() < 0 or F.max() >= len(V):
+            raise ValueError("repaired F indexes vertices that do not exist")
         report(progress, 0.0, "occupancy of the repair")
         inside = occupancy(V, F, self.points)
         both = float((inside & self.inside).sum()) * self.cell_volume

@@ -70,3 +70,13 @@ def test_same_seed_same_score():
     assert completion_score(*A, *B, n_points=20_000, rng=5) != completion_score(
         *A, *B, n_points=20_000, rng=6
     )
+
+
+def test_bad_repairs_are_rejected():
+    V, F = sphere([0, 0, 0], 1.0)
+    reference = CompletionReference(V, F, n_points=10_000, rng=0)
+    with pytest.raises(ValueError):
+        reference.score(V[:, :2], F)
+    with pytest.raises(ValueError):
+        reference.score(V, F + len(V))
+    assert reference.score(V, np.zeros((0, 3), dtype=int)) == 0.0
