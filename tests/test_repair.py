@@ -43,10 +43,11 @@ def distance(X, V, F):
 
 
 def missing_share(X, case, far=0.01):
-    """Share of points X on the intact surface (within 1 % of the diagonal) but away
-    (farther than `far` of the diagonal) from what is left of it: where the missing part was."""
+    """Share of points X on the intact surface (within 2 % of the diagonal: the revolved
+    solid is idealised, the pot slightly oval) but away (farther than `far` of the
+    diagonal) from what is left of it: where the missing part was."""
     intact, broken, _, diag, _ = case
-    on_truth = distance(X, intact.V, intact.F) < 0.01 * diag
+    on_truth = distance(X, intact.V, intact.F) < 0.02 * diag
     off_broken = distance(X, broken.V, broken.F) > far * diag
     return float(np.mean(on_truth & off_broken)), float(np.mean(on_truth))
 
