@@ -139,6 +139,44 @@ def detect_parameters(settings, is_set=None):
     return params
 
 
+# Repair options shown in the redo panel per mode; the operator properties carry
+# core's names (a segments value of 0 means core's automatic choice).
+REPAIR_OPTIONS = {
+    "rotate": ("max_copies", "max_distance", "blend"),
+    "revolve": ("segments", "complete_base"),
+}
+
+
+def repair_parameters(settings):
+    """Keyword arguments for core's `repair` from operator `settings`.
+
+    Parameters
+    ----------
+    settings : mapping or object
+        Values by operator property name: `mode` ("ROTATE" or "REVOLVE"),
+        `make_piece`, `seed` and the options of `REPAIR_OPTIONS` for the mode.
+
+    Returns
+    -------
+    dict
+        `mode`, `want_piece`, `rng` and the chosen mode's options only.
+    """
+    get = settings.get if isinstance(settings, dict) else lambda name: getattr(settings, name)
+    mode = get("mode").lower()
+    params = {"mode": mode, "want_piece": bool(get("make_piece")), "rng": int(get("seed"))}
+    for name in REPAIR_OPTIONS[mode]:
+        params[name] = get(name)
+    if mode == "revolve" and not params["segments"]:
+        params["segments"] = None
+    return params
+
+
+def support_mask(weights, threshold=0.5):
+    """(n,) bool: vertices whose support weight (NaN: not in the group) reaches `threshold`."""
+    w = np.asarray(weights, dtype=float)
+    return np.nan_to_num(w, nan=0.0) >= threshold
+
+
 def anchor_on_axis(direction, point, X):
     """The point of the axis nearest to the centroid of `X` (n, 3): where the Empty sits."""
     d = np.asarray(direction, dtype=float)

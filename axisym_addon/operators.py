@@ -1,9 +1,10 @@
-"""Operators: detect the axis, recompute the support from the Empty, paint the support.
+"""Operators: detect the axis, recompute the support from the Empty, paint it, repair.
 
 They only move data between Blender and `core`: every computation is core's.
 Everything is done in world space on the evaluated mesh (object transform and
 modifiers applied); the mesh's own data is never changed, only an attribute,
-a vertex group, custom properties and the axis Empty are added.
+a vertex group, custom properties and the axis Empty are added, and the
+repair's results are new objects beside it.
 """
 
 import time
@@ -11,13 +12,14 @@ import traceback
 
 import bpy
 import numpy as np
-from bpy.props import EnumProperty, FloatProperty, IntProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 from mathutils import Matrix
 
 from ..core.axis import Axis
 from ..core.descriptors import DESCRIPTORS
 from ..core.detect import DEFAULT_PARAMETERS, METHODS, detect_axis
 from ..core.progress import Cancelled
+from ..core.repair import mode_defaults, repair
 from ..core.support import symmetric_support
 from . import helpers
 
@@ -75,6 +77,14 @@ def find_axis_empty(obj):
             f"an object named '{found.name}' exists and is not an Empty: rename it first"
         )
     return found
+
+
+def axis_problem(obj):
+    """Why `obj` has no axis Empty to work from, or None."""
+    found = bpy.data.objects.get(axis_empty_name(obj))
+    if found is None or found.type != "EMPTY":
+        return f"Detect the axis first: there is no Empty '{axis_empty_name(obj)}'"
+    return None
 
 
 def _world_arrays(mesh, matrix):
@@ -166,7 +176,66 @@ def set_solid_attribute_colour(context):
         space.shading.color_type = "VERTEX"
 
 
-class AXISYM_OT_detect_axis(bpy.types.Operator):
+class WorkerOperator:
+    """The interactive run shared by AxiSym's long operators (a mix-in).
+
+    `invoke` starts core in a worker thread (`helpers.BackgroundJob`) and a
+    modal timer shows its progress in the status bar; Esc cancels between
+    core's stages. In background mode and from scripts `invoke` runs
+    `execute` synchronously. A subclass provides `execute`, `_start_job`
+    (False after reporting why not) and `_collect_job` (on the main thread,
+    after the worker ended: returns the operator's status), and may override
+    `_show_result` (interactive display after success).
+    """
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        if not self._start_job(context):
+            return {"CANCELLED"}
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0, 100)
+        context.window.cursor_modal_set("WAIT")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self._job.cancel()
+            return {"RUNNING_MODAL"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}  # the user can keep navigating the view
+        context.window_manager.progress_update(int(100 * self._job.fraction))
+        note = "cancelling..." if self._job.cancelled else "Esc to cancel"
+        context.workspace.status_text_set(
+            f"AxiSym: {self._job.message} ({100 * self._job.fraction:.0f} %), {note}"
+        )
+        if not self._job.done:
+            return {"RUNNING_MODAL"}
+        self._stop_feedback(context)
+        status = self._collect_job(context)
+        if status == {"FINISHED"}:
+            self._show_result(context)
+        return status
+
+    def cancel(self, context):
+        """Blender ends the modal run (a file is loaded, Blender quits): stop the worker."""
+        self._job.cancel()
+        self._stop_feedback(context)
+
+    def _stop_feedback(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+        context.window.cursor_modal_restore()
+
+    def _show_result(self, context):
+        """After a successful interactive run: nothing more by default."""
+
+
+class AXISYM_OT_detect_axis(WorkerOperator, bpy.types.Operator):
     """Find the axis of revolution of the active mesh and the region that shares it"""
 
     bl_idname = "axisym.detect_axis"
@@ -286,42 +355,6 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
             wm.progress_end()
         return self._finish(context, obj, V, result, time.perf_counter() - start)
 
-    def invoke(self, context, event):
-        if bpy.app.background or context.window is None:
-            return self.execute(context)
-        if not self._start_job(context):
-            return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.modal_handler_add(self)
-        wm.progress_begin(0, 100)
-        context.window.cursor_modal_set("WAIT")
-        return {"RUNNING_MODAL"}
-
-    def modal(self, context, event):
-        if event.type == "ESC" and event.value == "PRESS":
-            self._job.cancel()
-            return {"RUNNING_MODAL"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}  # the user can keep navigating the view
-        context.window_manager.progress_update(int(100 * self._job.fraction))
-        note = "cancelling..." if self._job.cancelled else "Esc to cancel"
-        context.workspace.status_text_set(
-            f"AxiSym: {self._job.message} ({100 * self._job.fraction:.0f} %), {note}"
-        )
-        if not self._job.done:
-            return {"RUNNING_MODAL"}
-        self._stop_feedback(context)
-        status = self._collect_job(context)
-        if status == {"FINISHED"}:
-            set_solid_attribute_colour(context)
-        return status
-
-    def cancel(self, context):
-        """Blender ends the modal run (a file is loaded, Blender quits): stop the worker."""
-        self._job.cancel()
-        self._stop_feedback(context)
-
     def _start_job(self, context):
         """Start core's detection in a worker thread on a copy of the mesh; False if not."""
         prepared = self._prepare(context)
@@ -356,12 +389,8 @@ class AXISYM_OT_detect_axis(bpy.types.Operator):
             return {"CANCELLED"}
         return self._finish(context, obj, self._V, result, time.perf_counter() - self._start)
 
-    def _stop_feedback(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-        context.window.cursor_modal_restore()
+    def _show_result(self, context):
+        set_solid_attribute_colour(context)
 
     def _finish(self, context, obj, V, result, seconds):
         """Write what core found onto `obj`; V (n, 3) is the world mesh it analysed."""
@@ -412,12 +441,7 @@ class AXISYM_OT_update_support(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        problem = mesh_problem(context)
-        if problem is None:
-            obj = context.active_object
-            found = bpy.data.objects.get(axis_empty_name(obj))
-            if found is None or found.type != "EMPTY":
-                problem = f"Detect the axis first: there is no Empty '{axis_empty_name(obj)}'"
+        problem = mesh_problem(context) or axis_problem(context.active_object)
         if problem:
             cls.poll_message_set(problem)
         return problem is None
@@ -473,4 +497,250 @@ class AXISYM_OT_paint_support(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (AXISYM_OT_detect_axis, AXISYM_OT_update_support, AXISYM_OT_paint_support)
+# Viewport (Solid) and render colours of what the repair adds, linear RGB.
+REPAIR_MATERIALS = {
+    "fill": ("AxiSym fill", (0.62, 0.20, 0.08)),  # terracotta
+    "repaired": ("AxiSym repaired", (0.55, 0.50, 0.42)),  # unfired clay
+    "piece": ("AxiSym piece", (0.05, 0.30, 0.45)),  # blue-green, apart from both
+}
+ROTATE_DEFAULTS = mode_defaults("rotate")
+REVOLVE_DEFAULTS = mode_defaults("revolve")
+
+
+def support_weights(obj):
+    """Weights (n,) of every vertex of `obj` in the support group, NaN where not in it."""
+    index = obj.vertex_groups[SUPPORT_GROUP].index
+    weights = np.full(len(obj.data.vertices), np.nan)
+    for v in obj.data.vertices:
+        for g in v.groups:
+            if g.group == index:
+                weights[v.index] = g.weight
+    return weights
+
+
+def repair_material(role):
+    """The shared material of a repair output (created on first use)."""
+    name, colour = REPAIR_MATERIALS[role]
+    material = bpy.data.materials.get(name)
+    if material is None:
+        material = bpy.data.materials.new(name)
+        material.diffuse_color = (*colour, 1.0)
+        material.use_nodes = True
+        shader = material.node_tree.nodes.get("Principled BSDF")
+        if shader is not None:
+            shader.inputs["Base Color"].default_value = (*colour, 1.0)
+            shader.inputs["Roughness"].default_value = 0.8
+    return material
+
+
+def add_result_object(context, source, role, V, F, mode):
+    """A new object `<source>_<role>` with mesh (V (n, 3), F (m, 3)) in world space.
+
+    An earlier output of the same role for the same source is replaced (its mesh
+    swapped); any other object of that name is left alone and the new one is
+    numbered by Blender.
+    """
+    name = f"{source.name}_{role}"
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(np.asarray(V, dtype=float).tolist(), [],
+                     np.asarray(F, dtype=np.int64).tolist())
+    mesh.validate()
+    mesh.materials.append(repair_material(role))
+    obj = bpy.data.objects.get(name)
+    if obj is not None and obj.get("axisym_repair_of") == source.name and obj.type == "MESH":
+        old = obj.data
+        obj.data = mesh
+        if old.users == 0:
+            bpy.data.meshes.remove(old)
+    else:
+        obj = bpy.data.objects.new(name, mesh)
+        collections = source.users_collection or (context.scene.collection,)
+        collections[0].objects.link(obj)
+    obj.matrix_world = Matrix.Identity(4)  # core works in world space
+    obj["axisym_repair_of"] = source.name
+    obj["axisym_mode"] = mode
+    return obj
+
+
+class AXISYM_OT_repair(WorkerOperator, bpy.types.Operator):
+    """Complete the missing part of the active mesh around its axis, as new objects"""
+
+    bl_idname = "axisym.repair"
+    bl_label = "Repair"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender reads a plain set)
+
+    mode: EnumProperty(
+        name="Mode",
+        items=[
+            ("ROTATE", "Rotate", "Rotated copies of the support blended by non-rigid ICP "
+             "(the paper): keeps the pot's own irregularity"),
+            ("REVOLVE", "Revolve", "The profile revolved into an ideal vessel: also restores a "
+             "base or rim missing all round"),
+        ],
+        default="ROTATE",
+    )
+    make_repaired: BoolProperty(
+        name="Repaired object", default=False,
+        description="Also add '<name>_repaired': the original with the fill (rotate) or the "
+                    "revolved solid (revolve)",
+    )
+    make_piece: BoolProperty(
+        name="Missing piece", default=False,
+        description="Also add '<name>_piece': the missing part as a watertight solid, for 3D "
+                    "printing",
+    )
+    support_threshold: FloatProperty(
+        name="Support threshold", default=0.5, min=0.0, max=1.0,
+        description="Vertices whose 'axisym_support' weight reaches this are symmetric",
+    )
+    max_copies: IntProperty(
+        name="Most copies", default=ROTATE_DEFAULTS["max_copies"], min=1, soft_max=36,
+        description="Most rotated copies placed (they are chosen to cover what is missing)",
+    )
+    max_distance: FloatProperty(
+        name="Blend reach", default=ROTATE_DEFAULTS["max_distance"], min=1e-4, max=0.2,
+        precision=4, step=0.01,
+        description="Non-rigid ICP ignores matches farther than this fraction of the diagonal",
+    )
+    blend: BoolProperty(
+        name="Blend (non-rigid ICP)", default=ROTATE_DEFAULTS["blend"],
+        description="Blend each copy onto the surface; off places rigid copies",
+    )
+    segments: IntProperty(
+        name="Segments", default=0, min=0, soft_max=720,
+        description="Angular steps of the revolved solid (0: from the mesh's edge length)",
+    )
+    complete_base: BoolProperty(
+        name="Complete the base", default=REVOLVE_DEFAULTS["complete_base"],
+        description="Add a flat base if the support does not reach the base",
+    )
+    seed: IntProperty(name="Seed", description="Random seed: same seed, same repair", default=0,
+                      min=0)
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        problem = mesh_problem(context) or axis_problem(obj)
+        if problem is None and SUPPORT_GROUP not in obj.vertex_groups:
+            problem = f"Detect the axis first: there is no '{SUPPORT_GROUP}' vertex group"
+        if problem:
+            cls.poll_message_set(problem)
+        return problem is None
+
+    def draw(self, _context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "mode", expand=True)
+        for name in ("make_repaired", "make_piece", "support_threshold",
+                     *helpers.REPAIR_OPTIONS[self.mode.lower()], "seed"):
+            layout.prop(self, name)
+
+    def _prepare(self, context):
+        """(object, world V, F, axis, support mask) or None after reporting why not."""
+        obj = context.active_object
+        try:
+            empty = find_axis_empty(obj)
+            if empty is None:
+                raise ValueError(axis_problem(obj))
+            direction, point = helpers.axis_from_matrix(np.array(empty.matrix_world))
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot repair '{obj.name}': {err}")
+            return None
+        if len(obj.data.vertices) == 0:
+            self.report({"ERROR"}, f"'{obj.name}' has no vertices: nothing to repair")
+            return None
+        # The support is stored on the object's own vertices: use the evaluated mesh
+        # only if the modifiers keep them.
+        V, F = support_mesh(context, obj)
+        mask = helpers.support_mask(support_weights(obj), self.support_threshold)
+        if not mask.any():
+            self.report({"ERROR"}, f"No vertex of '{obj.name}' has a support weight of "
+                        f"{self.support_threshold:.2f} or more: paint the support first")
+            return None
+        return obj, V, F, Axis(direction, point), mask
+
+    def execute(self, context):
+        prepared = self._prepare(context)
+        if prepared is None:
+            return {"CANCELLED"}
+        obj, V, F, axis, mask = prepared
+        start = time.perf_counter()
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        try:
+            result = repair(V, F, axis, mask,
+                            progress=lambda f, _: wm.progress_update(int(100 * f)),
+                            **helpers.repair_parameters(self))
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot repair '{obj.name}': {err}")
+            return {"CANCELLED"}
+        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
+            traceback.print_exception(err)
+            self.report({"ERROR"}, f"Repair failed unexpectedly: {err!r}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        return self._finish(context, obj, result, time.perf_counter() - start)
+
+    def _start_job(self, context):
+        """Start core's repair in a worker thread on copies of the arrays; False if not."""
+        prepared = self._prepare(context)
+        if prepared is None:
+            return False
+        obj, V, F, axis, mask = prepared
+        self._object_name = obj.name
+        self._start = time.perf_counter()
+        self._job = helpers.BackgroundJob(repair, V, F, axis, mask, cancel_error=Cancelled,
+                                          **helpers.repair_parameters(self)).start()
+        return True
+
+    def _collect_job(self, context):
+        """On the main thread, after the worker ended: add the results or report why not."""
+        try:
+            result = self._job.outcome()
+        except Cancelled:
+            self.report({"INFO"}, "Repair cancelled: nothing was added")
+            return {"CANCELLED"}
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot repair '{self._object_name}': {err}")
+            return {"CANCELLED"}
+        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
+            traceback.print_exception(err)
+            self.report({"ERROR"}, f"Repair failed unexpectedly: {err!r}")
+            return {"CANCELLED"}
+        obj = bpy.data.objects.get(self._object_name)
+        if obj is None or obj.type != "MESH":
+            self.report({"ERROR"}, f"'{self._object_name}' was removed during the repair")
+            return {"CANCELLED"}
+        return self._finish(context, obj, result, time.perf_counter() - self._start)
+
+    def _finish(self, context, obj, result, seconds):
+        """Add the fill (and the repaired object and piece if asked) beside `obj`."""
+        if len(result.fill[1]) == 0:
+            self.report({"WARNING"}, f"Nothing is missing from '{obj.name}' around its axis: "
+                        "nothing was added")
+            return {"CANCELLED"}
+        added = [add_result_object(context, obj, "fill", *result.fill, result.mode)]
+        if self.make_repaired:
+            added.append(add_result_object(context, obj, "repaired", *result.repaired,
+                                           result.mode))
+        note = ""
+        if self.make_piece:
+            if len(result.piece[1]):
+                added.append(add_result_object(context, obj, "piece", *result.piece,
+                                               result.mode))
+            else:
+                note = " No printable piece: what is missing is thinner than the voxels."
+        if result.coverage is not None:
+            note = (f", coverage {100 * result.coverage[0]:.0f} % -> "
+                    f"{100 * result.coverage[1]:.0f} %") + note
+        self.report(
+            {"INFO"},
+            f"Repaired '{obj.name}' ({result.mode}): fill of {len(result.fill[1])} triangles"
+            f"{note}; added {', '.join(repr(o.name) for o in added)} in {seconds:.1f} s",
+        )
+        return {"FINISHED"}
+
+
+classes = (AXISYM_OT_detect_axis, AXISYM_OT_update_support, AXISYM_OT_paint_support,
+           AXISYM_OT_repair)

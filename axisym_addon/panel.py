@@ -18,6 +18,7 @@ class AXISYM_PT_axis(bpy.types.Panel):
         col.operator("axisym.detect_axis", icon="EMPTY_SINGLE_ARROW")
         col.operator("axisym.update_support", icon="FILE_REFRESH")
         col.operator("axisym.paint_support", icon="BRUSH_DATA")
+        layout.operator("axisym.repair", icon="MOD_BUILD")
 
         obj = context.active_object
         if obj is None or "axisym_confidence" not in obj:

@@ -36,13 +36,18 @@ _MODE_FUNCTIONS = {"rotate": repair_rotate, "revolve": repair_revolve}
 _FIXED = {"rng", "progress", "support_mask"}
 
 
-def mode_options(mode):
-    """Names of the tuning options `repair(..., mode=mode, **options)` accepts."""
+def mode_defaults(mode):
+    """The tuning options `repair(..., mode=mode, **options)` accepts, with their defaults."""
     if mode not in _MODE_FUNCTIONS:
         raise ValueError(f"unknown repair mode {mode!r}: use one of {', '.join(MODES)}")
     signature = inspect.signature(_MODE_FUNCTIONS[mode])
-    return tuple(name for name, p in signature.parameters.items()
-                 if p.kind is p.KEYWORD_ONLY and name not in _FIXED)
+    return {name: p.default for name, p in signature.parameters.items()
+            if p.kind is p.KEYWORD_ONLY and name not in _FIXED}
+
+
+def mode_options(mode):
+    """Names of the tuning options `repair(..., mode=mode, **options)` accepts."""
+    return tuple(mode_defaults(mode))
 
 
 @dataclass

@@ -183,3 +183,31 @@ def test_background_job_hands_errors_to_the_caller():
     job.join(5)
     with pytest.raises(ValueError, match="empty"):
         job.outcome()
+
+
+def test_repair_parameters_pass_the_chosen_modes_options_only():
+    settings = {"mode": "ROTATE", "make_piece": True, "seed": 4, "max_copies": 5,
+                "max_distance": 0.02, "blend": False, "segments": 96, "complete_base": True}
+    assert helpers.repair_parameters(settings) == {
+        "mode": "rotate", "want_piece": True, "rng": 4, "max_copies": 5, "max_distance": 0.02,
+        "blend": False}
+    revolve = helpers.repair_parameters({**settings, "mode": "REVOLVE"})
+    assert revolve == {"mode": "revolve", "want_piece": True, "rng": 4, "segments": 96,
+                       "complete_base": True}
+    # 0 segments: core chooses from the mesh's edge length.
+    assert helpers.repair_parameters({**settings, "mode": "REVOLVE", "segments": 0})[
+        "segments"] is None
+
+
+def test_repair_options_are_cores():
+    from core.repair import mode_options
+
+    for mode, names in helpers.REPAIR_OPTIONS.items():
+        assert set(names) <= set(mode_options(mode))
+
+
+def test_support_mask_thresholds_weights_and_leaves_out_ungrouped_vertices():
+    weights = np.array([0.0, 0.49, 0.5, 1.0, np.nan])
+    np.testing.assert_array_equal(helpers.support_mask(weights), [False, False, True, True, False])
+    np.testing.assert_array_equal(helpers.support_mask(weights, 0.4),
+                                  [False, True, True, True, False])

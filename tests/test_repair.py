@@ -7,7 +7,7 @@ import pytest
 from core import synthetic
 from core.completion import completion_score
 from core.progress import Cancelled
-from core.repair import Repairer, mode_options, repair
+from core.repair import Repairer, mode_defaults, mode_options, repair
 from core.repair_revolve import is_watertight, signed_volume
 from core.support import symmetric_support
 from core.validate import validate_mesh
@@ -165,6 +165,8 @@ def test_mode_options_are_the_algorithms_keywords():
     assert "max_copies" in mode_options("rotate") and "stiffness" in mode_options("rotate")
     assert "segments" in mode_options("revolve")
     assert "rng" not in mode_options("rotate") and "progress" not in mode_options("revolve")
+    assert mode_defaults("rotate")["max_distance"] == 0.01  # the paper's 1 % of the diagonal
+    assert mode_defaults("revolve")["segments"] is None
 
 
 def test_options_reach_the_algorithm_and_one_validation_serves_many_runs(case):

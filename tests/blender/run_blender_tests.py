@@ -434,24 +434,28 @@ def test_bad_input(session):
     check(obj.mode == "OBJECT", "could not leave Edit Mode")
 
 
-def detect_steps(bpy):
-    """The detect operator's worker-thread steps bound to a plain object.
+def operator_steps(bpy, name="detect_axis", methods=("_prepare", "_core_parameters")):
+    """An operator's worker-thread steps bound to a plain object.
 
     Blender runs no modal operators in background mode (there is no event
     loop), so the steps the modal run takes are driven here by hand.
     """
     import types
 
-    cls = bpy.types.AXISYM_OT_detect_axis
+    cls = getattr(bpy.types, f"AXISYM_OT_{name}")
     steps = types.SimpleNamespace(reports=[])
-    for prop in bpy.ops.axisym.detect_axis.get_rna_type().properties:
+    for prop in getattr(bpy.ops.axisym, name).get_rna_type().properties:
         if prop.identifier != "rna_type":
             setattr(steps, prop.identifier, prop.default)
     steps.properties = types.SimpleNamespace(is_property_set=lambda name: False)
     steps.report = lambda kind, message: steps.reports.append((set(kind), message))
-    for name in ("_prepare", "_core_parameters", "_start_job", "_collect_job", "_finish"):
-        setattr(steps, name, types.MethodType(getattr(cls, name), steps))
+    for method in (*methods, "_start_job", "_collect_job", "_finish"):
+        setattr(steps, method, types.MethodType(getattr(cls, method), steps))
     return steps
+
+
+def detect_steps(bpy):
+    return operator_steps(bpy)
 
 
 def test_worker_thread_and_cancel(session):
@@ -506,8 +510,155 @@ def test_no_axis_found(session):
     check(scene_state(bpy) == before, "detect_axis added something without an axis")
 
 
+def world_mesh(obj):
+    """World vertices (n, 3) and triangles (m, 3) of a mesh object."""
+    import numpy as np
+
+    mesh = obj.data
+    mesh.calc_loop_triangles()
+    F = np.empty(3 * len(mesh.loop_triangles), dtype=np.int64)
+    mesh.loop_triangles.foreach_get("vertices", F)
+    M = np.array(obj.matrix_world)
+    return vertex_coordinates(obj) @ M[:3, :3].T + M[:3, 3], F.reshape(-1, 3)
+
+
+def test_repair(session):
+    """Detect, then repair a broken pot under a world transform: new objects in the gap."""
+    import igl
+    import numpy as np
+
+    from core import synthetic
+    from core.repair_revolve import is_watertight
+
+    bpy = session.bpy
+    session.new_scene()
+    rng = np.random.default_rng(session.args.seed + 3)
+    intact = synthetic.make_pot("vase", rng=rng, n_vertices=5000, handles=1)
+    broken = synthetic.break_pot(intact, fragments=1, size=0.2, rng=rng)
+    A = world_pose(session.args.seed + 3)
+    obj = session.add_mesh("jug", broken.V, broken.F, A)
+    truth_V = intact.V @ A[:3, :3].T + A[:3, 3]
+    left_V = broken.V @ A[:3, :3].T + A[:3, 3]
+    diag = float(np.linalg.norm(truth_V.max(axis=0) - truth_V.min(axis=0)))
+
+    def gap_share(X):
+        """Shares of X on the intact surface, and of those away from what is left."""
+        on_truth = np.sqrt(igl.point_mesh_squared_distance(X, truth_V, intact.F)[0]) < 0.02 * diag
+        away = np.sqrt(igl.point_mesh_squared_distance(X, left_V, broken.F)[0]) > 0.01 * diag
+        return float(on_truth.mean()), float((on_truth & away).mean())
+
+    check(not bpy.ops.axisym.repair.poll(), "repair runs before the axis is detected")
+    check(bpy.ops.axisym.detect_axis() == {"FINISHED"}, "detect_axis failed")
+    original = vertex_coordinates(obj), scene_state(bpy)[1]["jug"]
+    result = bpy.ops.axisym.repair(make_repaired=True, make_piece=True)
+    check(result == {"FINISHED"}, f"repair returned {result}")
+    names = {"fill": "AxiSym fill", "repaired": "AxiSym repaired", "piece": "AxiSym piece"}
+    for role, material in names.items():
+        made = bpy.data.objects.get(f"jug_{role}")
+        check(made is not None and made.type == "MESH", f"no mesh object 'jug_{role}'")
+        check(len(made.data.polygons) > 100, f"'jug_{role}' is (nearly) empty")
+        check(made.active_material is not None and made.active_material.name == material,
+              f"'jug_{role}' does not have the material '{material}'")
+        check(made.get("axisym_repair_of") == "jug", f"'jug_{role}' does not name its source")
+    fill_V, _ = world_mesh(bpy.data.objects["jug_fill"])
+    on_truth, in_gap = gap_share(fill_V)
+    print(f"    rotate fill: {len(fill_V)} vertices, {100 * on_truth:.0f} % on the intact "
+          f"surface, {100 * in_gap:.0f} % in the gap")
+    check(on_truth > 0.9, f"only {100 * on_truth:.0f} % of the fill is on the intact surface")
+    check(in_gap > 0.5, f"only {100 * in_gap:.0f} % of the fill is in the gap")
+    _, rep_F = world_mesh(bpy.data.objects["jug_repaired"])
+    check(len(rep_F) >= 0.99 * len(broken.F) + len(world_mesh(bpy.data.objects["jug_fill"])[1]),
+          "the repaired object is not the original with its fill")
+    piece_V, piece_F = world_mesh(bpy.data.objects["jug_piece"])
+    check(is_watertight(piece_F), "the piece is not watertight")
+    check(gap_share(piece_V)[0] > 0.5, "the piece is not where the pot is missing")
+    check(np.array_equal(vertex_coordinates(obj), original[0]), "the original was modified")
+    check(scene_state(bpy)[1]["jug"] == original[1], "the original's layers were changed")
+
+    # Again in revolve mode (as from the redo panel): the outputs are replaced.
+    before = sorted(o.name for o in bpy.data.objects)
+    check(bpy.ops.axisym.repair(mode="REVOLVE") == {"FINISHED"}, "revolve repair failed")
+    check(sorted(o.name for o in bpy.data.objects) == before, "repairing again added objects")
+    fill = bpy.data.objects["jug_fill"]
+    check(fill["axisym_mode"] == "revolve", "the fill was not replaced by the revolve's")
+    on_truth, in_gap = gap_share(world_mesh(fill)[0])
+    print(f"    revolve fill: {100 * on_truth:.0f} % on the intact surface, "
+          f"{100 * in_gap:.0f} % in the gap")
+    check(on_truth > 0.85 and in_gap > 0.5, "the revolve fill is not in the gap")
+
+    # The user's adjustment of the Empty counts: a tilted axis gives another fill.
+    from mathutils import Matrix
+
+    empty = bpy.data.objects["jug_axis"]
+    empty.matrix_world = empty.matrix_world @ Matrix.Rotation(math.radians(10.0), 4, "X")
+    bpy.context.view_layer.update()
+    check(bpy.ops.axisym.repair(mode="REVOLVE") == {"FINISHED"}, "repair after tilting failed")
+    tilted, _ = gap_share(world_mesh(bpy.data.objects["jug_fill"])[0])
+    check(tilted < on_truth - 0.2, f"tilting the Empty did not change the fill ({tilted:.2f})")
+    check(np.array_equal(vertex_coordinates(obj), original[0]), "the original was modified")
+    check({"REGISTER", "UNDO"} <= set(bpy.types.AXISYM_OT_repair.bl_options),
+          "repair does not push undo")
+
+
+def expect_repair_error(session, words, **settings):
+    bpy = session.bpy
+    before = scene_state(bpy)
+    try:
+        bpy.ops.axisym.repair(**settings)
+    except RuntimeError as err:
+        message = str(err)
+    else:
+        raise AssertionError("repair ran without an error")
+    check(words.lower() in message.lower(), f"the error does not mention {words!r}: {message}")
+    check(scene_state(bpy) == before, "a failed repair changed the scene")
+
+
+def test_repair_bad_input_and_cancel(session):
+    import numpy as np
+
+    from core import synthetic
+
+    bpy = session.bpy
+    session.new_scene()
+    rng = np.random.default_rng(session.args.seed + 4)
+    pot = synthetic.break_pot(synthetic.make_pot("jar", rng=rng, n_vertices=4000), size=0.2,
+                              rng=rng)
+    obj = session.add_mesh("plain", pot.V, pot.F)
+    expect_repair_error(session, "Detect the axis first")
+
+    check(bpy.ops.axisym.detect_axis() == {"FINISHED"}, "detect_axis failed")
+    weights = support_weights(obj)
+    obj.vertex_groups["axisym_support"].add(list(range(len(pot.V))), 0.0, "REPLACE")
+    expect_repair_error(session, "paint the support first")
+    obj.vertex_groups["axisym_support"].add(
+        np.flatnonzero(weights >= 0.5).tolist(), 1.0, "REPLACE")
+
+    # The interactive path: cancelling the worker adds nothing; a full run adds the fill.
+    before = scene_state(bpy)
+    steps = operator_steps(bpy, "repair", methods=("_prepare",))
+    check(steps._start_job(bpy.context), "the repair worker did not start")
+    steps._job.cancel()
+    steps._job.join(60)
+    check(steps._collect_job(bpy.context) == {"CANCELLED"}, "a cancelled repair did not cancel")
+    check(scene_state(bpy) == before, "a cancelled repair changed the scene")
+    steps = operator_steps(bpy, "repair", methods=("_prepare",))
+    check(steps._start_job(bpy.context), "the repair worker did not start")
+    steps._job.join(120)
+    check(steps._collect_job(bpy.context) == {"FINISHED"}, f"the run failed: {steps.reports}")
+    check("plain_fill" in bpy.data.objects, "the worker's repair added no fill")
+
+    # A name taken by another object is left alone.
+    taken = bpy.data.objects["plain_fill"]
+    del taken["axisym_repair_of"]
+    session.make_active(obj)
+    check(bpy.ops.axisym.repair() == {"FINISHED"}, "repair failed")
+    check("plain_fill.001" in bpy.data.objects and "axisym_repair_of" not in taken,
+          "the repair overwrote an object it did not make")
+
+
 TESTS = [test_installed, test_detect_and_update, test_modifiers_and_undo,
-         test_worker_thread_and_cancel, test_no_axis_found, test_bad_input]
+         test_worker_thread_and_cancel, test_no_axis_found, test_bad_input, test_repair,
+         test_repair_bad_input_and_cancel]
 
 
 def run_checks(args):
