@@ -9,7 +9,8 @@ inner iteration instead of the preconditioned conjugate gradients.
 
 Part 2 repairs broken pots of about the given size with `repair_rotate`,
 with the true axis and with an axis tilted by 1 degree and moved by 0.3 %
-of the diagonal (the accuracy detection reaches), and reports seconds,
+of the diagonal (the accuracy detection reaches), the latter also with
+rigid copies (no non-rigid blend) as the baseline, and reports seconds,
 copies placed and the congruence E = vol(O n C) / vol(O u C) (paper, eq. 6)
 of the input and of the repair against the intact pot, from 100k random
 points classified by libigl's fast winding number.
@@ -132,11 +133,12 @@ def main(argv=None):
         points = points_rng.uniform(intact.V.min(axis=0), intact.V.max(axis=0), (100000, 3))
         e_input = congruence(intact, broken.V, broken.F, points)
         tilt = np.radians(1.0)
-        axes = {"true": intact.axis,
-                "1 deg, 0.3 %": Axis([np.sin(tilt), np.cos(tilt), 0.0], [0.003 * diag, 0, 0])}
-        for axis_name, axis in axes.items():
+        tilted = Axis([np.sin(tilt), np.cos(tilt), 0.0], [0.003 * diag, 0, 0])
+        runs = [("true", intact.axis, True), ("1 deg, 0.3 %", tilted, True),
+                ("1 deg, 0.3 %, rigid copies", tilted, False)]
+        for axis_name, axis, blend in runs:
             t = time.perf_counter()
-            result = repair_rotate(broken.V, broken.F, axis, ~broken.handle)
+            result = repair_rotate(broken.V, broken.F, axis, ~broken.handle, blend=blend)
             seconds = time.perf_counter() - t
             e_repaired = congruence(intact, result.repaired_V, result.repaired_F, points)
             won = (e_repaired - e_input) / (1 - e_input)

@@ -25,7 +25,7 @@ import numpy as np
 from .axis import Axis, frame_from_axis
 from .nicp import DEFAULT_STIFFNESS, NonRigidICP, boundary_edge_faces, closest_on_boundary
 from .progress import report, sub_progress
-from .validate import validate_mesh
+from .validate import MIN_FACES, MIN_VERTICES, validate_mesh
 
 
 @dataclass
@@ -380,7 +380,7 @@ def repair_rotate(
         wanted = grid.dilate(missing, margin_bins, 1)
         keep = (row_c >= 0) & wanted[np.maximum(row_c, 0), bin_c]
         CV, CF = _drop_crumbs(*_submesh(CV, SF, keep), min_faces=10)
-        if len(CF) < 100:
+        if len(CV) < MIN_VERTICES or len(CF) < MIN_FACES:
             notes.append(f"stopped: the copy at {np.degrees(angle):.1f} deg adds too little")
             break
 
