@@ -80,3 +80,21 @@ def test_repair_of_a_broken_vase_restores_the_solid_and_fills_the_hole():
     # Default resolution follows the input's mean edge length.
     edge = igl.avg_edge_length(BV, BF)
     assert 0.3 * edge < igl.avg_edge_length(result.solid_V, result.solid_F) < 3 * edge
+
+
+def test_repair_is_placed_back_in_the_input_coordinates():
+    V, F, axis, section = vase_mesh(rng=6, segments=80)
+    angle = 1.1
+    R = np.array([[1, 0, 0], [0, np.cos(angle), -np.sin(angle)], [0, np.sin(angle), np.cos(angle)]])
+    A = np.eye(4)
+    A[:3, :3], A[:3, 3] = 2.0 * R, [5.0, -3.0, 1.0]  # rotation, scale 2, translation
+    moved = V @ A[:3, :3].T + A[:3, 3]
+    result = repair_revolve(moved, F, axis.transformed(A), None, rng=0)
+    sqr, _, _ = igl.point_mesh_squared_distance(result.solid_V, moved, F)
+    diag = np.linalg.norm(moved.max(0) - moved.min(0))
+    assert np.sqrt(sqr).max() < 0.01 * diag
+    assert signed_volume(result.solid_V, result.solid_F) == pytest.approx(
+        8.0 * section_volume(section), rel=0.02
+    )
+    # Nothing is missing, so there is (almost) nothing to fill.
+    assert len(result.fill_F) < 0.01 * len(result.solid_F)
