@@ -221,3 +221,13 @@ def test_a_support_too_small_is_refused(case):
     for mode in ("rotate", "revolve"):
         with pytest.raises(ValueError):
             repair(broken.V, broken.F, broken.axis, few, mode=mode)
+
+
+def test_an_intact_pot_needs_no_fill_and_no_piece():
+    pot = synthetic.make_pot("vase", rng=np.random.default_rng(6), n_vertices=5000)
+    mask = symmetric_support(pot.V, pot.axis, F=pot.F).mask
+    result = repair(pot.V, pot.F, pot.axis, mask, want_piece=True, rng=0)
+    assert result.fill[0].shape == (0, 3) and result.fill[1].shape == (0, 3)
+    assert result.piece[1].shape == (0, 3)
+    assert result.coverage[0] > 0.99
+    assert any("no missing piece" in note for note in result.notes)
