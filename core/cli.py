@@ -70,6 +70,8 @@ def build_parser():
     repair.add_argument("--mode", choices=MODES, default="rotate",
                         help="rotate: rotated copies blended by non-rigid ICP (the paper); "
                              "revolve: the revolved profile (also restores base and rim)")
+    repair.add_argument("--json", type=Path,
+                        help="write a report here: axis used, mesh sizes, coverage, timings")
     repair.add_argument("--units", default="mm", help="length unit named on the SVG scale bar")
     repair.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     repair.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -202,6 +204,10 @@ def run_repair(args):
         write_profile_svg(args.profile_svg, result.profile, units=args.units,
                           title=args.mesh.stem)
         written.append(args.profile_svg)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result.summary(), indent=2) + "\n")
+        written.append(args.json)
     if not args.quiet:
         summary = result.summary()
         fill = summary["meshes"]["fill"]

@@ -88,10 +88,10 @@ def read_closed(path):
 
 def test_repair_detects_first_and_writes_every_output(broken_file, tmp_path):
     mesh, pot = broken_file
-    out, fill, piece, svg = (tmp_path / name for name in
-                             ("repaired.ply", "fill.obj", "piece.stl", "profile.svg"))
+    out, fill, piece, svg, report = (tmp_path / name for name in (
+        "repaired.ply", "fill.obj", "piece.stl", "profile.svg", "report.json"))
     proc = run("repair", mesh, "--out", out, "--fill-out", fill, "--piece-out", piece,
-               "--profile-svg", svg, "--seed", 1)
+               "--profile-svg", svg, "--json", report, "--seed", 1)
     assert proc.returncode == 0, proc.stderr
     assert "rotate repair" in proc.stderr.splitlines()[-1]
     _, F = read_mesh(out)
@@ -102,6 +102,10 @@ def test_repair_detects_first_and_writes_every_output(broken_file, tmp_path):
     assert is_watertight(piece_F) and signed_volume(piece_V, piece_F) > 0
     root = ElementTree.parse(svg).getroot()
     assert root.tag.endswith("svg") and len(list(root.iter())) > 5
+    doc = json.loads(report.read_text())
+    assert doc["mode"] == "rotate" and doc["meshes"]["fill"]["faces"] == len(fill_F)
+    assert Axis.from_dict(doc["axis"]).angle_to(pot.axis) < 2
+    assert doc["coverage"]["after"] > doc["coverage"]["before"]
 
 
 def test_repair_from_detect_json_and_support(broken_file, tmp_path):
