@@ -51,7 +51,8 @@ def test_zip_holds_its_platforms_wheels_and_no_development_files(built_zips, suf
     assert packages == ["libigl", "scipy"]
     assert {fetch_wheels.wheel_platform(w) for w in wheels} == {ZIP_PLATFORMS[suffix]}
     for required in ("blender_manifest.toml", "__init__.py", "axisym_addon/operators.py",
-                     "core/detect.py", "core/support.py"):
+                     "core/detect.py", "core/support.py", "core/repair.py", "core/nicp.py",
+                     "core/profile.py", "core/piece.py"):
         assert required in names
     bad = [n for n in names if any(part in n for part in FORBIDDEN) or
            Path(n).name.startswith(".")]
