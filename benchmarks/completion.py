@@ -10,7 +10,8 @@ input alone and of each repair, the median share of the missing volume won
 back, (E_repair - E_input) / (1 - E_input), and the median seconds per
 repair (without the support, which detection provides). It also times the
 missing piece (`core.piece`) made from the revolve repair and counts how
-many of them are watertight.
+many of them are watertight, and how well it matches the part knocked out
+(IoU with the intact pot minus the broken one).
 
 Run from the repository root::
 
@@ -31,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.completion import CompletionReference  # noqa: E402
+from core.completion import CompletionReference, occupancy  # noqa: E402
 from core.piece import missing_piece  # noqa: E402
 from core.repair_revolve import is_watertight, repair_revolve  # noqa: E402
 from core.synthetic import KINDS, break_pot, make_pot  # noqa: E402
@@ -76,6 +77,11 @@ def median(values):
     return float(np.median(values)) if values else float("nan")
 
 
+def cell(value, spec):
+    """A table cell: the number formatted, or n/a when there is none."""
+    return "n/a" if not np.isfinite(value) else format(value, spec)
+
+
 def won_back(e_repair, e_input):
     return (e_repair - e_input) / (1.0 - e_input) if e_input < 1 else float("nan")
 
@@ -94,9 +100,13 @@ def run_case(pot, level, seed, support, rotate, n_points):
     row["e_solid"] = reference.score(revolved.solid_V, revolved.solid_F)
 
     t0 = time.perf_counter()
-    _, PF = missing_piece(revolved.solid_V, revolved.solid_F, broken.V, broken.F)
+    PV, PF = missing_piece(revolved.solid_V, revolved.solid_F, broken.V, broken.F)
     row["t_piece"] = time.perf_counter() - t0
     row["piece_ok"] = len(PF) > 0 and is_watertight(PF)
+    # How well the piece matches what was knocked out: intact minus broken.
+    missing = reference.inside & ~occupancy(broken.V, broken.F, reference.points)
+    piece = occupancy(PV, PF, reference.points)
+    row["piece_iou"] = float((missing & piece).sum() / max((missing | piece).sum(), 1))
 
     if rotate is not None:
         t0 = time.perf_counter()
@@ -112,8 +122,8 @@ def run_case(pot, level, seed, support, rotate, n_points):
 def table(results):
     """Markdown table lines, one row per damage level and handle group."""
     columns = ["damage", "handles", "pots", "vertices", "E input", "E rotate", "E revolve",
-               "E solid", "won back rotate", "won back revolve", "s rotate", "s revolve",
-               "s piece", "watertight pieces"]
+               "min E revolve", "E solid", "won back rotate", "won back revolve", "s rotate",
+               "s revolve", "s piece", "watertight pieces", "piece IoU"]
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for (level, handles), rows in results.items():
         e_in = [r["e_input"] for r in rows]
@@ -128,15 +138,17 @@ def table(results):
             str(len(rows)),
             f"{median([r['vertices'] for r in rows]):.0f}",
             f"{median(e_in):.3f}",
-            f"{median(e_rot):.3f}",
+            cell(median(e_rot), ".3f"),
             f"{median(e_rev):.3f}",
+            f"{min(e_rev):.3f}",
             f"{median([r['e_solid'] for r in rows]):.3f}",
-            f"{median(back_rot):.2f}",
+            cell(median(back_rot), ".2f"),
             f"{median(back_rev):.2f}",
-            f"{median([r.get('t_rotate') for r in rows]):.1f}",
+            cell(median([r.get("t_rotate") for r in rows]), ".1f"),
             f"{median(t_rev):.1f} (max {max(t_rev):.1f})",
             f"{median([r['t_piece'] for r in rows]):.1f}",
             f"{sum(r['piece_ok'] for r in rows)}/{len(rows)}",
+            f"{median([r['piece_iou'] for r in rows]):.2f}",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
@@ -187,7 +199,8 @@ def main():
             f"diagonal). Axis: the true one. Support: {support_name}. E from "
             f"{args.points} stratified points, winding number occupancy. Medians per row; "
             "won back = (E_repair - E_input) / (1 - E_input); seconds per repair exclude "
-            "the support; the piece is made from the revolve repair. E revolve scores the "
+            "the support; the piece is made from the revolve repair (piece IoU: against the "
+            "intact pot minus the broken one, on the same points). E revolve scores the "
             "repaired output (the revolved solid beside the input, overlapping: handles "
             "and detail kept); E solid the revolved solid alone.",
             "",
