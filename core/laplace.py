@@ -1,0 +1,227 @@
+"""Cotangent Laplace-Beltrami operator, its eigenpairs, and a coarse proxy mesh.
+
+The spectral descriptors (HKS, WKS) need the low end of the spectrum of the
+generalised problem ``L phi = lambda M phi`` with the cotangent stiffness
+matrix ``L`` (positive semi-definite here) and the Voronoi mass matrix ``M``
+(Meyer et al. 2003, the scheme of the paper). Eigenpairs come from ARPACK in
+shift-invert mode around a slightly negative shift, so the factorised matrix
+``L - sigma M`` is positive definite even though ``L`` is singular.
+
+Eigenpairs cost grows fast with the mesh and with ``k`` (about 30-45 s for
+k = 300 at 50k vertices on two cores), so `ProxyMesh` offers the
+interactive alternative: decimate to a few thousand vertices, compute there,
+and carry per-vertex functions back to the full mesh by barycentric
+interpolation on the closest proxy triangle.
+"""
+
+from __future__ import annotations
+
+import igl
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+def cotangent_operators(V, F):
+    """Cotangent stiffness and Voronoi mass matrices.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+
+    Returns
+    -------
+    L : (n, n) sparse csc, positive semi-definite (minus libigl's cotmatrix)
+    M : (n, n) sparse csc, diagonal Voronoi areas
+    """
+    V = np.ascontiguousarray(V, dtype=float)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    L = -igl.cotmatrix(V, F)
+    M = igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)
+    # Meshes with slivers can produce zero Voronoi areas; a tiny floor keeps
+    # M positive definite without changing any meaningful entry.
+    area = M.diagonal()
+    floor = 1e-12 * max(float(area.max()), np.finfo(float).tiny)
+    if np.any(area <= floor):
+        M = sp.diags(np.maximum(area, floor)).tocsc()
+    return sp.csc_matrix(L), sp.csc_matrix(M)
+
+
+class LaplaceBeltrami:
+    """The Laplace-Beltrami operator of one mesh: build once, query eigenpairs many times.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+
+    Attributes
+    ----------
+    L : (n, n) sparse, cotangent stiffness (positive semi-definite)
+    M : (n, n) sparse, diagonal Voronoi mass
+    area : float
+        Total surface area (the trace of M).
+    """
+
+    def __init__(self, V, F):
+        V = np.asarray(V, dtype=float)
+        F = np.asarray(F, dtype=np.int64)
+        if V.ndim != 2 or V.shape[1] != 3 or F.ndim != 2 or F.shape[1] != 3:
+            raise ValueError("V must be (n, 3) and F must be (m, 3)")
+        self.n = len(V)
+        self.L, self.M = cotangent_operators(V, F)
+        self.area = float(self.M.diagonal().sum())
+        # Shift relative to the scale of the first non-zero eigenvalue
+        # (about 1 / area), so the shifted matrix is definite but the
+        # eigenvalues near zero stay the best-separated ones.
+        self._sigma = -1e-3 / self.area
+        self._cache = None
+
+    def eigenpairs(self, k, *, progress=None):
+        """The `k` smallest eigenpairs of L phi = lambda M phi.
+
+        Parameters
+        ----------
+        k : int
+            Number of eigenpairs, 1 <= k < n.
+
+        Returns
+        -------
+        evals : (k,) float, ascending, the first one close to 0 (per component)
+        evecs : (n, k) float, M-orthonormal (phi.T M phi = I)
+        """
+        k = int(k)
+        if not 1 <= k < self.n - 1:
+            raise ValueError(f"eigenpairs: k must lie in [1, {self.n - 2}]; got {k}")
+        if self._cache is not None and self._cache[0].shape[0] >= k:
+            evals, evecs = self._cache
+            return evals[:k], evecs[:, :k]
+        # ncv near 1.5 k keeps ARPACK's re-orthogonalisation (the dominant
+        # cost at large k) smaller than the default 2 k + 1.
+        ncv = min(self.n - 1, max(2 * k + 1, 20) if k < 40 else int(1.5 * k) + 10)
+        evals, evecs = spla.eigsh(
+            self.L, k=k, M=self.M, sigma=self._sigma, which="LM", ncv=ncv, tol=1e-8
+        )
+        order = np.argsort(evals)
+        evals = np.maximum(evals[order], 0.0)
+        evecs = evecs[:, order]
+        self._cache = (evals, evecs)
+        return evals, evecs
+
+
+def laplace_eigenpairs(V, F, k):
+    """The `k` smallest eigenpairs of the cotangent Laplacian (one-off use).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    k : int
+
+    Returns
+    -------
+    evals : (k,) float
+    evecs : (n, k) float, M-orthonormal
+    """
+    return LaplaceBeltrami(V, F).eigenpairs(k)
+
+
+def folded_faces(V, F, V_ref, F_ref):
+    """Number of faces of (V, F) whose normal opposes the reference surface.
+
+    A face is folded if its normal points against the normal of the closest
+    triangle of the reference mesh (decimation flipped it over).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    V_ref : (N, 3) float
+    F_ref : (M, 3) int
+
+    Returns
+    -------
+    int
+    """
+    centroids = V[F].mean(axis=1)
+    _, closest, _ = igl.point_mesh_squared_distance(centroids, V_ref, F_ref)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    t = F_ref[closest]
+    n_ref = np.cross(V_ref[t[:, 1]] - V_ref[t[:, 0]], V_ref[t[:, 2]] - V_ref[t[:, 0]])
+    return int(np.count_nonzero(np.einsum("ij,ij->i", n, n_ref) < 0))
+
+
+class ProxyMesh:
+    """A decimated copy of a mesh and the map that carries functions back to it.
+
+    Decimation is libigl's edge-collapse `igl.decimate` (shortest edge first,
+    midpoint placement), which keeps a near-uniform triangulation: that is what
+    the cotangent spectrum and the ring structure of the descriptors want.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    target_vertices : int
+        Approximate vertex count of the proxy. If the mesh is not larger
+        than about 1.2 times this, the proxy is the mesh itself.
+
+    Attributes
+    ----------
+    V, F : the proxy mesh
+    is_identity : bool
+        True if no decimation was needed.
+    n_folded : int
+        Proxy faces flipped against the input surface (0 on a good proxy).
+    """
+
+    def __init__(self, V, F, target_vertices=5000):
+        V = np.asarray(V, dtype=float)
+        F = np.asarray(F, dtype=np.int64)
+        target_vertices = int(target_vertices)
+        if target_vertices < 100:
+            raise ValueError(f"proxy_vertices must be at least 100; got {target_vertices}")
+        self.n_full = len(V)
+        self.is_identity = len(V) <= 1.2 * target_vertices
+        if self.is_identity:
+            self.V, self.F, self.n_folded = V, F, 0
+            return
+        # Faces ~ 2 x vertices on a closed surface; scale by the input's ratio
+        # so open scans get about the requested vertex count too.
+        faces = max(4, int(round(target_vertices * len(F) / len(V))))
+        U, G, _, _ = igl.decimate(
+            np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), faces
+        )
+        self.V = np.asarray(U, dtype=float)
+        self.F = np.asarray(G, dtype=np.int64)
+        self.n_folded = folded_faces(self.V, self.F, V, F)
+        self._face, self._bary = self._locate(V)
+
+    def _locate(self, P):
+        _, face, closest = igl.point_mesh_squared_distance(P, self.V, self.F)
+        T = self.F[face]
+        bary = igl.barycentric_coordinates(
+            closest, self.V[T[:, 0]], self.V[T[:, 1]], self.V[T[:, 2]]
+        )
+        # Clamp round-off outside the triangle; rows still sum to one.
+        bary = np.clip(bary, 0.0, 1.0)
+        bary /= bary.sum(axis=1, keepdims=True)
+        return face, bary
+
+    def to_full(self, values):
+        """Carry per-proxy-vertex `values` (n_proxy, ...) to the full mesh (n, ...)."""
+        values = np.asarray(values)
+        if values.shape[0] != len(self.V):
+            raise ValueError(
+                f"values must have one row per proxy vertex ({len(self.V)}); got {values.shape[0]}"
+            )
+        if self.is_identity:
+            return values.copy()
+        T = self.F[self._face]
+        out = np.zeros((self.n_full,) + values.shape[1:], dtype=float)
+        for c in range(3):
+            w = self._bary[:, c].reshape((-1,) + (1,) * (values.ndim - 1))
+            out += w * values[T[:, c]]
+        return out
+
