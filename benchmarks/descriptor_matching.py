@@ -1,0 +1,245 @@
+"""Matching accuracy of the surface functions on partial objects (the paper's sec. 4.2, Fig. 2).
+
+A profile curve revolved around +Y on a regular grid gives the ground truth:
+the symmetric correspondences G_q of a vertex q are the vertices of its
+profile ring. The object is cut by a cube to keep about 100 / 75 / 50 / 25 %
+of its surface. For 100 farthest-point samples q (the first one random),
+K_q holds the |G_q| nearest vertices to q in descriptor space, and the
+overlap
+
+    O_t(K_q, G_q) = |{g in G_q : some k in K_q has d_geod(g, k) <= t}| / |G_q|
+
+(paper eq. 4-5) is averaged over the samples, for t from 0 to 10 eps (eps the
+median edge length). Geodesic distances are shortest paths along mesh edges
+(on this grid they overestimate the surface distance by a few per cent).
+
+A second table times each descriptor at 10k / 50k / 200k vertices.
+
+Run from the repository root:  python -m benchmarks.descriptor_matching [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from core.descriptors import compute_descriptor  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results" / "descriptor_matching.md"
+KEEP = (1.0, 0.75, 0.5, 0.25)
+T_STEPS = (0, 1, 2, 5, 10)
+N_SAMPLES = 100
+
+# (label, descriptor name, options): the paper-faithful settings and the
+# interactive ones.
+CONFIGS = (
+    ("curvature", "curvature", {}),
+    ("iks (5k proxy)", "iks", {}),
+    ("iks (full mesh)", "iks", {"proxy_vertices": None}),
+    ("hks k=300 (paper)", "hks", {"eigenpairs": 300}),
+    ("wks k=300 (paper)", "wks", {"eigenpairs": 300}),
+    ("hks k=100, 5k proxy", "hks", {"eigenpairs": 100, "proxy_vertices": 5000}),
+)
+
+
+def vase_profile(m):
+    """(m, 2) profile (radius, height) of a vase with a belly, a neck and a lip."""
+    y = np.linspace(0.0, 1.0, m)
+    r = 0.25 + 0.12 * np.sin(2.5 * np.pi * y + 0.6) + 0.08 * y + 0.03 * np.cos(9 * y)
+    return np.column_stack([r, y])
+
+
+def revolved_grid(profile, n_theta):
+    """Regular grid of a profile revolved around +Y: V (n, 3), F (m, 3), ring_index (n,)."""
+    try:
+        from core.synthetic import revolved_grid as shared
+    except ImportError:
+        shared = None
+    if shared is not None:
+        return shared(profile, n_theta)
+    m = len(profile)
+    theta = np.arange(n_theta) * 2 * np.pi / n_theta
+    r, y = profile[:, 0], profile[:, 1]
+    V = np.stack(
+        [np.outer(r, np.cos(theta)), np.repeat(y[:, None], n_theta, 1), np.outer(r, np.sin(theta))],
+        axis=-1,
+    ).reshape(-1, 3)
+    i, j = np.arange(m - 1)[:, None], np.arange(n_theta)[None, :]
+    a, b = i * n_theta + j, i * n_theta + (j + 1) % n_theta
+    c, d = a + n_theta, b + n_theta
+    F = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)])
+    return V, F, np.repeat(np.arange(m), n_theta)
+
+
+def vase(n_vertices):
+    """A revolved vase grid of about `n_vertices` with near-square cells."""
+    n_theta = int(np.sqrt(n_vertices * 2.2))
+    return revolved_grid(vase_profile(n_vertices // n_theta), n_theta)
+
+
+def face_areas(V, F):
+    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+
+
+def cut_by_cube(V, F, keep):
+    """Remove the faces inside a cube grown from one corner until `keep` of the area is left.
+
+    Returns V, F of the kept part and, for each kept vertex, its input index.
+    """
+    if keep >= 1.0:
+        return V, F, np.arange(len(V))
+    centroids = V[F].mean(axis=1)
+    area = face_areas(V, F)
+    # Chebyshev distance from the top corner of the bounding box: the faces
+    # below a distance s lie inside a cube of half-side s around it.
+    dist = np.abs(centroids - V.max(axis=0)).max(axis=1)
+    order = np.argsort(dist)
+    removed_area = np.cumsum(area[order])
+    cut = np.searchsorted(removed_area, (1 - keep) * area.sum())
+    inside = np.zeros(len(F), dtype=bool)
+    inside[order[:cut]] = True
+    F = F[~inside]
+    used = np.unique(F)
+    new_index = np.full(len(V), -1)
+    new_index[used] = np.arange(len(used))
+    return V[used], new_index[F], used
+
+
+def farthest_points(V, count, rng):
+    """Farthest point sampling on vertex positions, first point random."""
+    chosen = [int(rng.integers(len(V)))]
+    dist = np.linalg.norm(V - V[chosen[0]], axis=1)
+    for _ in range(count - 1):
+        chosen.append(int(np.argmax(dist)))
+        dist = np.minimum(dist, np.linalg.norm(V - V[chosen[-1]], axis=1))
+    return np.array(chosen)
+
+
+def edge_graph(V, F):
+    E = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    w = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+    G = sp.coo_matrix((w, (E[:, 0], E[:, 1])), shape=(len(V), len(V))).tocsr()
+    return G + G.T, float(np.median(w))
+
+
+def overlaps(V, F, ring, X, samples):
+    """Mean O_t over the samples for t = T_STEPS x eps: (len(T_STEPS),)."""
+    graph, eps = edge_graph(V, F)
+    tree = cKDTree(X)
+    thresholds = np.array(T_STEPS) * eps
+    scores = np.zeros((len(samples), len(T_STEPS)))
+    for s, q in enumerate(samples):
+        G_q = np.flatnonzero(ring == ring[q])
+        _, K_q = tree.query(X[q], k=len(G_q))
+        K_q = np.atleast_1d(K_q)
+        d = dijkstra(graph, indices=K_q, min_only=True, limit=thresholds[-1] * 1.0001)
+        scores[s] = [(d[G_q] <= t + 1e-12 * eps).mean() for t in thresholds]
+    return scores.mean(axis=0)
+
+
+def matching_study(n_vertices, seed):
+    V0, F0, ring0 = vase(n_vertices)
+    rows = []
+    for label, name, options in CONFIGS:
+        row = [label]
+        seconds = []
+        for keep in KEEP:
+            V, F, kept = cut_by_cube(V0, F0, keep)
+            ring = ring0[kept]
+            t0 = time.perf_counter()
+            X = compute_descriptor(V, F, name, **options)
+            seconds.append(time.perf_counter() - t0)
+            rng = np.random.default_rng(seed)
+            samples = farthest_points(V, N_SAMPLES, rng)
+            row.append(overlaps(V, F, ring, X, samples))
+        rows.append((row, float(np.median(seconds))))
+        print(f"  {label}: done ({np.median(seconds):.2f} s per object)", flush=True)
+    return len(V0), rows
+
+
+def timing_study(sizes):
+    rows = []
+    for label, name, options in CONFIGS:
+        times = []
+        for n in sizes:
+            slow = name in ("hks", "wks") and options.get("proxy_vertices") is None
+            if slow and n > 60000 or (label.startswith("iks (full") and n > 60000):
+                times.append(None)
+                continue
+            V, F, _ = vase(n)
+            t0 = time.perf_counter()
+            compute_descriptor(V, F, name, **options)
+            times.append(time.perf_counter() - t0)
+        rows.append((label, times))
+        print(f"  {label}: {times}", flush=True)
+    return rows
+
+
+def machine():
+    return (
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, "
+        f"scipy {scipy.__version__}, {platform.machine()}; "
+        f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}"
+    )
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--vertices", type=int, default=20000, help="study mesh size")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quick", action="store_true", help="small meshes, no timing sizes")
+    args = parser.parse_args()
+    n_vertices = 6000 if args.quick else args.vertices
+    sizes = (10000,) if args.quick else (10000, 50000, 200000)
+
+    print(f"matching study on a {n_vertices}-vertex revolved vase grid")
+    n_actual, study = matching_study(n_vertices, args.seed)
+    print("timings")
+    timings = timing_study(sizes)
+
+    lines = [
+        "# Descriptor matching accuracy on partial objects",
+        "",
+        f"Machine: {machine()}.",
+        "",
+        f"Revolved vase grid, {n_actual} vertices, cut by a cube to keep the given share "
+        f"of the surface; {N_SAMPLES} farthest-point samples (seed {args.seed}); "
+        "mean overlap O_t (paper eq. 5) with |K_q| = |G_q|; eps = median edge length; "
+        "geodesics are shortest edge paths.",
+        "",
+    ]
+    header = "| descriptor | s per object | " + " | ".join(
+        f"{int(k * 100)} % O_0 / O_eps / O_2eps / O_5eps / O_10eps" for k in KEEP
+    )
+    lines += [header + " |", "|---|---|" + "---|" * len(KEEP)]
+    for row, seconds in study:
+        cells = [" / ".join(f"{v:.2f}" for v in o) for o in row[1:]]
+        lines.append(f"| {row[0]} | {seconds:.2f} | " + " | ".join(cells) + " |")
+    lines += ["", "## Time per descriptor (revolved vase grids)", ""]
+    lines += ["| descriptor | " + " | ".join(f"{n // 1000}k" for n in sizes) + " |"]
+    lines += ["|---|" + "---|" * len(sizes)]
+    for label, times in timings:
+        cells = ["skipped (minutes)" if t is None else f"{t:.2f} s" for t in times]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if not args.quick:
+        RESULTS.parent.mkdir(parents=True, exist_ok=True)
+        RESULTS.write_text(text)
+        print(f"written {RESULTS.name}")
+
+
+if __name__ == "__main__":
+    main()
