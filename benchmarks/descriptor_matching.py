@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.descriptors import compute_descriptor  # noqa: E402
+from core.descriptors import compute_descriptor
 
 RESULTS = Path(__file__).resolve().parent / "results" / "descriptor_matching.md"
 KEEP = (1.0, 0.75, 0.5, 0.25)
@@ -79,7 +79,9 @@ def revolved_grid(profile, n_theta):
     i, j = np.arange(m - 1)[:, None], np.arange(n_theta)[None, :]
     a, b = i * n_theta + j, i * n_theta + (j + 1) % n_theta
     c, d = a + n_theta, b + n_theta
-    F = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)])
+    F = np.concatenate(
+        [np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)]
+    )
     return V, F, np.repeat(np.arange(m), n_theta)
 
 
@@ -174,8 +176,8 @@ def timing_study(sizes):
     for label, name, options in CONFIGS:
         times = []
         for n in sizes:
-            slow = name in ("hks", "wks") and options.get("proxy_vertices") is None
-            if slow and n > 60000 or (label.startswith("iks (full") and n > 60000):
+            full_mesh = options.get("proxy_vertices", "auto") is None or name in ("hks", "wks")
+            if name != "curvature" and full_mesh and "proxy" not in label and n > 60000:
                 times.append(None)
                 continue
             V, F, _ = vase(n)

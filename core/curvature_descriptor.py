@@ -14,8 +14,11 @@ Construction
    Voronoi area (libigl).
 2. Smoothing at radius ``r``: one implicit heat step ``(M + r^2 L) u = M f``
    (a resolvent kernel of width about ``r``), solved by Jacobi-preconditioned
-   conjugate gradients to a relative residual of 1e-3 (plenty for a
-   smoothed value), which needs no factorisation and little memory.
+   conjugate gradients to a relative residual of 1e-3 (plenty for a smoothed
+   value): no factorisation, memory linear in the mesh. The iteration count
+   grows with the radius in edge lengths, so very dense meshes (200k
+   vertices and more) are better analysed on a proxy of about 50k vertices,
+   as the paper does.
    Open-boundary vertices carry meaningless point-wise values, so the
    smoothing is a normalised convolution that gives them zero weight.
 3. From the smoothed ``H, K``: principal curvatures
@@ -40,7 +43,7 @@ import scipy.sparse.linalg as spla
 from .laplace import cotangent_operators
 from .progress import report
 
-DEFAULT_RADII = (0.01, 0.02, 0.04)
+DEFAULT_RADII = (0.005, 0.01, 0.02)
 
 
 def pointwise_curvatures(V, F, L=None, M=None):

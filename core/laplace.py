@@ -189,7 +189,7 @@ class ProxyMesh:
             return
         # Faces ~ 2 x vertices on a closed surface; scale by the input's ratio
         # so open scans get about the requested vertex count too.
-        faces = max(4, int(round(target_vertices * len(F) / len(V))))
+        faces = max(4, round(target_vertices * len(F) / len(V)))
         U, G, _, _ = igl.decimate(
             np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), faces
         )
@@ -219,7 +219,7 @@ class ProxyMesh:
         if self.is_identity:
             return values.copy()
         T = self.F[self._face]
-        out = np.zeros((self.n_full,) + values.shape[1:], dtype=float)
+        out = np.zeros((self.n_full, *values.shape[1:]), dtype=float)
         for c in range(3):
             w = self._bary[:, c].reshape((-1,) + (1,) * (values.ndim - 1))
             out += w * values[T[:, c]]

@@ -6,9 +6,9 @@ probability of finding a quantum particle of energy ``e`` at ``x``. Energies
 are evenly spaced on ``[log lambda_1, log lambda_max]`` and the filter width
 is ``sigma = 0.06 (log lambda_max - log lambda_1)``, the original setting
 (6 energy steps of 100), here sampled at fewer energies because the channels
-of neighbouring energies are nearly equal. Zero eigenvalues (one per connected component) carry no shape and
-are left out. Multiplying by the surface area removes the dependence on
-scale.
+of neighbouring energies are nearly equal. Zero eigenvalues (one per
+connected component) carry no shape and are left out. Multiplying by the
+surface area removes the dependence on scale.
 """
 
 from __future__ import annotations
