@@ -97,17 +97,24 @@ class LaplaceBeltrami:
         if self._cache is not None and self._cache[0].shape[0] >= k:
             evals, evecs = self._cache
             return evals[:k], evecs[:, :k]
-        # ncv near 1.5 k keeps ARPACK's re-orthogonalisation (the dominant
-        # cost at large k) smaller than the default 2 k + 1.
-        ncv = min(self.n - 1, max(2 * k + 1, 20) if k < 40 else int(1.5 * k) + 10)
+        # Lanczos finds repeated eigenvalues (symmetric shapes have many) only
+        # through restarts and round-off, and at the end of the wanted set it
+        # can miss copies; computing a few more than asked keeps the returned
+        # ones complete. ncv near 1.5 k keeps ARPACK's re-orthogonalisation
+        # (the dominant cost at large k) below that of the default 2 k + 1.
+        wanted = min(self.n - 2, k + max(6, k // 10))
+        ncv = min(self.n - 1, max(2 * wanted + 1, 20) if wanted < 40 else int(1.5 * wanted) + 10)
+        # A fixed start vector: ARPACK's own is random, so results would
+        # differ from call to call.
+        v0 = np.random.default_rng(0).uniform(0.5, 1.5, self.n)
         evals, evecs = spla.eigsh(
-            self.L, k=k, M=self.M, sigma=self._sigma, which="LM", ncv=ncv, tol=1e-8
+            self.L, k=wanted, M=self.M, sigma=self._sigma, which="LM", ncv=ncv, tol=1e-8, v0=v0
         )
         order = np.argsort(evals)
         evals = np.maximum(evals[order], 0.0)
         evecs = evecs[:, order]
         self._cache = (evals, evecs)
-        return evals, evecs
+        return evals[:k], evecs[:, :k]
 
 
 def laplace_eigenpairs(V, F, k):
