@@ -25,10 +25,19 @@ Construction
    ``k1,2 = H +- sqrt(max(H^2 - K, 0))``, the shape index
    ``S = (2 / pi) arctan((k1 + k2) / (k1 - k2))`` in [-1, 1] (scale free) and
    the curvedness ``C = sqrt((k1^2 + k2^2) / 2)``, reported as
-   ``log(1 + C d)`` with ``d`` the bounding-box diagonal (scale free).
+   ``log(1 + C d)`` with ``d`` the reference length below (scale free).
 
-Radii are fractions of the bounding-box diagonal, so the descriptor does not
-depend on the resolution or the scale of the mesh. The sign of ``H`` (and so
+Radii are fractions of a reference length, by default the square root of
+the surface area (unlike the bounding-box diagonal it does not change when
+the mesh is rotated), so the descriptor does not depend on the pose, the
+resolution or the scale of the mesh. The default makes the radii depend on
+the whole mesh; to compare a mesh with a cut-down copy of itself, pass the
+same `length` to both.
+
+Locality: the resolvent kernel has exponential tails, about 2 % of its
+weight lies beyond five radii; the test suite measures that cutting away
+geometry farther than that changes the channels by a few per cent of their
+spread, against tens of per cent for the HKS. The sign of ``H`` (and so
 of ``S``) follows the face orientation: meshes must be consistently oriented,
 which scans and the validator's output are.
 """
@@ -112,7 +121,7 @@ def shape_index_curvedness(H, K):
     return shape_index, curvedness
 
 
-def curvature_descriptor(V, F, *, radii=DEFAULT_RADII, progress=None):
+def curvature_descriptor(V, F, *, radii=DEFAULT_RADII, length=None, progress=None):
     """Shape index and log curvedness at several smoothing radii.
 
     Parameters
@@ -120,8 +129,10 @@ def curvature_descriptor(V, F, *, radii=DEFAULT_RADII, progress=None):
     V : (n, 3) float
     F : (m, 3) int
     radii : sequence of float
-        Smoothing radii as fractions of the bounding-box diagonal; each is
-        raised to at least 1.5 mean edge lengths.
+        Smoothing radii as fractions of `length`; each is raised to at least
+        1.5 mean edge lengths.
+    length : float or None
+        Reference length; None means the square root of the surface area.
     progress : callable(fraction, message) or None
 
     Returns
@@ -133,17 +144,20 @@ def curvature_descriptor(V, F, *, radii=DEFAULT_RADII, progress=None):
     F = np.asarray(F, dtype=np.int64)
     radii = np.atleast_1d(np.asarray(radii, dtype=float))
     if radii.size == 0 or np.any(~np.isfinite(radii)) or np.any(radii <= 0):
-        raise ValueError(f"radii must be positive fractions of the diagonal; got {radii}")
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
-    edge = float(igl.avg_edge_length(V, F))
+        raise ValueError(f"radii must be positive fractions of the length; got {radii}")
     L, M = cotangent_operators(V, F)
+    if length is None:
+        length = float(np.sqrt(M.diagonal().sum()))
+    elif not np.isfinite(length) or length <= 0:
+        raise ValueError(f"length must be a positive number; got {length}")
+    edge = float(igl.avg_edge_length(V, F))
     H, K, interior = pointwise_curvatures(V, F, L, M)
     weights = interior.astype(float)
     columns = []
     for i, r in enumerate(radii):
-        report(progress, i / len(radii), f"curvature at radius {r:g} of the diagonal")
-        Hs, Ks = smooth(L, M, np.column_stack([H, K]), weights, max(r * diag, 1.5 * edge)).T
+        report(progress, i / len(radii), f"curvature at radius {r:g}")
+        Hs, Ks = smooth(L, M, np.column_stack([H, K]), weights, max(r * length, 1.5 * edge)).T
         S, C = shape_index_curvedness(Hs, Ks)
-        columns += [S, np.log1p(C * diag)]
+        columns += [S, np.log1p(C * length)]
     report(progress, 1.0, "curvature done")
     return np.column_stack(columns)

@@ -78,6 +78,7 @@ def compute_descriptor(
     n_times=16,
     n_energies=32,
     radii=DEFAULT_RADII,
+    length=None,
     domain_size=DOMAIN_SIZE,
     scales=SCALES,
 ):
@@ -108,9 +109,12 @@ def compute_descriptor(
     n_energies : int
         WKS energy samples.
     radii : sequence of float
-        Curvature smoothing radii, fractions of the bounding-box diagonal.
+        Curvature smoothing radii, fractions of `length`.
+    length : float or None
+        Curvature reference length; None means the square root of the area.
     domain_size, scales :
-        IKS local-domain size (vertices) and diffusion lengths (edge lengths).
+        IKS local-domain size (vertices) and diffusion lengths (fractions of
+        the domain radius).
 
     Returns
     -------
@@ -139,7 +143,7 @@ def compute_descriptor(
     stage = sub_progress(progress, 0.05, 0.95)
 
     if name == "curvature":
-        X = curvature_descriptor(Vc, Fc, radii=radii, progress=stage)
+        X = curvature_descriptor(Vc, Fc, radii=radii, length=length, progress=stage)
     elif name == "iks":
         X = local_heat_signature(Vc, Fc, domain_size=domain_size, scales=scales, progress=stage)
     else:

@@ -31,8 +31,11 @@ with a unit of heat put at ``x``. Two quantities per scale form the channels:
   around ``x`` grows (its Gaussian curvature and its boundary), is smooth in
   ``x`` and needs no mesh-size correction.
 
-Scales are ``sqrt(t) = c h`` with ``h`` the mean edge length and ``c`` in
-`SCALES`, so a fixed domain size covers a fixed number of diffusion lengths.
+Scales are ``sqrt(t) = c R_x`` with ``R_x`` the radius of the domain (the
+distance to its farthest vertex) and ``c`` in `SCALES`. A global length (the
+mean edge length or the diagonal) would change when geometry is cut away
+and so break the locality; ``R_x`` depends on the domain alone. It also
+makes the signature invariant to rigid motions and to a uniform scale.
 
 Speed
 -----
@@ -50,7 +53,7 @@ from scipy.spatial import cKDTree
 from .laplace import cotangent_operators
 from .progress import report
 
-SCALES = (0.6, 1.0, 1.6)
+SCALES = (0.17, 0.28, 0.45)
 DOMAIN_SIZE = 48
 BATCH = 512
 
@@ -65,7 +68,7 @@ def local_heat_signature(V, F, *, domain_size=DOMAIN_SIZE, scales=SCALES, progre
     domain_size : int
         Vertices per local domain (the vertex and its nearest neighbours).
     scales : sequence of float
-        Diffusion lengths ``sqrt(t)`` in mean edge lengths, ascending.
+        Diffusion lengths ``sqrt(t)`` as fractions of the domain radius.
     progress : callable(fraction, message) or None
 
     Returns
@@ -86,14 +89,11 @@ def local_heat_signature(V, F, *, domain_size=DOMAIN_SIZE, scales=SCALES, progre
     L, M = cotangent_operators(V, F)
     L = L.tocsr()
     mass = M.diagonal()
-    edges = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    h = float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).mean())
-    times = (scales * h) ** 2
-
     # The query point itself is its own nearest neighbour: column 0.
-    _, domains = cKDTree(V).query(V, k=domain_size)
-    diagonal = np.empty((n, len(times)))
-    retained = np.empty((n, len(times)))
+    distance, domains = cKDTree(V).query(V, k=domain_size)
+    times = (distance[:, -1:] * scales[None, :]) ** 2  # (n, scales)
+    diagonal = np.empty((n, len(scales)))
+    retained = np.empty((n, len(scales)))
     unit = np.zeros((domain_size, 1))
     unit[0] = 1.0
     for start in range(0, n, BATCH):
@@ -101,8 +101,8 @@ def local_heat_signature(V, F, *, domain_size=DOMAIN_SIZE, scales=SCALES, progre
         block = domains[start : start + BATCH]
         Ld = _dense_blocks(L, block)
         Md = mass[block]
-        for j, t in enumerate(times):
-            A = t * Ld
+        for j in range(len(scales)):
+            A = times[start : start + len(block), j, None, None] * Ld
             A[:, np.arange(domain_size), np.arange(domain_size)] += Md
             u = np.linalg.solve(A, np.broadcast_to(unit, (len(block), domain_size, 1)))[..., 0]
             diagonal[start : start + len(block), j] = u[:, 0]
