@@ -21,6 +21,15 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+try:
+    import fast_simplification
+except ImportError:  # optional: libigl's decimation is the slower fallback
+    fast_simplification = None
+
+# fast-simplification's gentlest schedule: its default (7) leaves eigenvalue
+# errors of several per cent on large reductions, 3 about 0.3 %.
+SIMPLIFICATION_AGGRESSIVENESS = 3
+
 
 def cotangent_operators(V, F):
     """Cotangent stiffness and Voronoi mass matrices.
@@ -134,37 +143,15 @@ def laplace_eigenpairs(V, F, k):
     return LaplaceBeltrami(V, F).eigenpairs(k)
 
 
-def folded_faces(V, F, V_ref, F_ref):
-    """Number of faces of (V, F) whose normal opposes the reference surface.
-
-    A face is folded if its normal points against the normal of the closest
-    triangle of the reference mesh (decimation flipped it over).
-
-    Parameters
-    ----------
-    V : (n, 3) float
-    F : (m, 3) int
-    V_ref : (N, 3) float
-    F_ref : (M, 3) int
-
-    Returns
-    -------
-    int
-    """
-    centroids = V[F].mean(axis=1)
-    _, closest, _ = igl.point_mesh_squared_distance(centroids, V_ref, F_ref)
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    t = F_ref[closest]
-    n_ref = np.cross(V_ref[t[:, 1]] - V_ref[t[:, 0]], V_ref[t[:, 2]] - V_ref[t[:, 0]])
-    return int(np.count_nonzero(np.einsum("ij,ij->i", n, n_ref) < 0))
-
-
 class ProxyMesh:
     """A decimated copy of a mesh and the map that carries functions back to it.
 
-    Decimation is libigl's edge-collapse `igl.decimate` (shortest edge first,
-    midpoint placement), which keeps a near-uniform triangulation: that is what
-    the cotangent spectrum and the ring structure of the descriptors want.
+    Decimation is quadric edge collapse by fast-simplification at a gentle
+    aggressiveness when it is installed, else libigl's `igl.decimate`
+    (shortest edge first). Measured on a 200k-vertex vase reduced to 5k
+    (benchmarks/results/descriptor_matching.md): fast-simplification 1.0 s
+    with 0.3 % median error of the first 40 eigenvalues, libigl 2.3-4 s with
+    1.1 %; neither folded a face.
 
     Parameters
     ----------
@@ -180,7 +167,8 @@ class ProxyMesh:
     is_identity : bool
         True if no decimation was needed.
     n_folded : int
-        Proxy faces flipped against the input surface (0 on a good proxy).
+        Proxy faces flipped against the input surface (0 on a good proxy):
+        the input vertices that land on them mostly have opposite normals.
     """
 
     def __init__(self, V, F, target_vertices=5000):
@@ -197,13 +185,24 @@ class ProxyMesh:
         # Faces ~ 2 x vertices on a closed surface; scale by the input's ratio
         # so open scans get about the requested vertex count too.
         faces = max(4, round(target_vertices * len(F) / len(V)))
-        U, G, _, _ = igl.decimate(
-            np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), faces
-        )
-        self.V = np.asarray(U, dtype=float)
-        self.F = np.asarray(G, dtype=np.int64)
-        self.n_folded = folded_faces(self.V, self.F, V, F)
+        if fast_simplification is not None:
+            U, G = fast_simplification.simplify(
+                V,
+                F.astype(np.int32),
+                target_count=faces,
+                agg=SIMPLIFICATION_AGGRESSIVENESS,
+            )
+        else:
+            U, G, _, _ = igl.decimate(
+                np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), faces
+            )
+        G = np.asarray(G, dtype=np.int64)
+        # Keep only referenced vertices: an isolated one would have no area.
+        used, G = np.unique(G, return_inverse=True)
+        self.V = np.asarray(U, dtype=float)[used]
+        self.F = G.reshape(-1, 3)
         self._face, self._bary = self._locate(V)
+        self.n_folded = self._count_folded(V, F)
 
     def _locate(self, P):
         _, face, closest = igl.point_mesh_squared_distance(P, self.V, self.F)
@@ -215,6 +214,16 @@ class ProxyMesh:
         bary = np.clip(bary, 0.0, 1.0)
         bary /= bary.sum(axis=1, keepdims=True)
         return face, bary
+
+    def _count_folded(self, V, F):
+        # A proxy face is folded if the input vertices that land on it have
+        # normals pointing, on average, against it.
+        normals = igl.per_vertex_normals(V, F)
+        T = self.V[self.F]
+        face_normals = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+        agreement = np.einsum("ij,ij->i", normals, face_normals[self._face])
+        votes = np.bincount(self._face, weights=np.sign(agreement), minlength=len(self.F))
+        return int(np.count_nonzero(votes < 0))
 
     def to_full(self, values):
         """Carry per-proxy-vertex `values` (n_proxy, ...) to the full mesh (n, ...)."""

@@ -51,10 +51,11 @@ def test_every_descriptor_is_standardised_deterministic_and_ring_invariant(vase,
     assert within < 1e-2
 
 
-@pytest.mark.parametrize("name", ["curvature", "iks"])
-def test_local_descriptors_find_the_ring_on_a_partial_vase(half_vase, name):
+@pytest.mark.parametrize(("name", "least"), [("curvature", 0.85), ("iks", 0.65)])
+def test_local_descriptors_find_the_ring_on_a_partial_vase(half_vase, name, least):
     # On a cut vase the nearest neighbours in descriptor space of a vertex
-    # should mostly lie on (or next to) its own ring.
+    # should mostly lie on (or next to) its own ring. Measured: curvature
+    # 0.96, iks 0.72; the global HKS and WKS (100 eigenpairs) 0.57 and 0.61.
     V, F, ring = half_vase
     X = compute_descriptor(V, F, name)
     tree = cKDTree(X)
@@ -64,7 +65,7 @@ def test_local_descriptors_find_the_ring_on_a_partial_vase(half_vase, name):
         size = int((ring == ring[q]).sum())
         _, nn = tree.query(X[q], k=size)
         near_ring.append(np.mean(np.abs(ring[nn] - ring[q]) <= 1))
-    assert np.mean(near_ring) > 0.6
+    assert np.mean(near_ring) > least
 
 
 def test_proxy_option_returns_full_resolution_rows():

@@ -51,6 +51,10 @@ def test_proxy_transfers_smooth_function_and_keeps_spectrum():
     proxy = ProxyMesh(V, F, target_vertices=2000)
     assert 1500 <= len(proxy.V) <= 2600
     assert proxy.n_folded == 0
+    # The fold check does see flipped faces.
+    proxy.F = proxy.F[:, ::-1]
+    assert proxy._count_folded(V, F) > 0.9 * len(proxy.F)
+    proxy.F = proxy.F[:, ::-1]
     # A smooth function sampled on the proxy comes back close to the same
     # function on the full mesh.
     f = lambda X: X[:, 1] ** 2 + np.sin(3 * X[:, 0]) + X[:, 2]  # noqa: E731
