@@ -13,7 +13,8 @@ overlap
 median edge length). Geodesic distances are shortest paths along mesh edges
 (on this grid they overestimate the surface distance by a few per cent).
 
-A second table times each descriptor at 10k / 50k / 200k vertices.
+A second table times each descriptor at 10k / 50k / 200k vertices, a third
+compares decimators for the proxy mesh.
 
 Run from the repository root:  python -m benchmarks.descriptor_matching [--quick]
 """
@@ -27,6 +28,7 @@ import sys
 import time
 from pathlib import Path
 
+import igl
 import numpy as np
 import scipy
 import scipy.sparse as sp
@@ -35,12 +37,14 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import core.laplace as laplace
 from core.descriptors import compute_descriptor
 
 RESULTS = Path(__file__).resolve().parent / "results" / "descriptor_matching.md"
 KEEP = (1.0, 0.75, 0.5, 0.25)
 T_STEPS = (0, 1, 2, 5, 10)
 N_SAMPLES = 100
+NOISE = 0.3
 
 # (label, descriptor name, options): the paper-faithful settings and the
 # interactive ones.
@@ -53,6 +57,8 @@ CONFIGS = (
     ("wks k=300 (paper)", "wks", {"eigenpairs": 300}),
     ("hks k=100, 5k proxy", "hks", {"eigenpairs": 100, "proxy_vertices": 5000}),
 )
+# The interactive candidates again on a noisy copy (scan-like roughness).
+NOISY_CONFIGS = tuple(c for c in CONFIGS if "paper" not in c[0] and "full" not in c[0])
 
 
 def vase_profile(m):
@@ -152,10 +158,17 @@ def overlaps(V, F, ring, X, samples):
     return scores.mean(axis=0)
 
 
-def matching_study(n_vertices, seed):
+def matching_study(n_vertices, seed, configs, noise=0.0):
+    """Overlaps per config and partiality; `noise` displaces vertices along
+    their normals by a Gaussian of this many median edge lengths."""
     V0, F0, ring0 = vase(n_vertices)
+    if noise > 0:
+        eps = edge_graph(V0, F0)[1]
+        normals = igl.per_vertex_normals(V0, F0)
+        offset = np.random.default_rng(seed + 1).normal(scale=noise * eps, size=len(V0))
+        V0 = V0 + offset[:, None] * normals
     rows = []
-    for label, name, options in CONFIGS:
+    for label, name, options in configs:
         row = [label]
         seconds = []
         for keep in KEEP:
@@ -190,11 +203,53 @@ def timing_study(sizes):
     return rows
 
 
+def study_table(study):
+    header = "| descriptor | s per object | " + " | ".join(
+        f"{int(k * 100)} % O_0 / O_eps / O_2eps / O_5eps / O_10eps" for k in KEEP
+    )
+    lines = [header + " |", "|---|---|" + "---|" * len(KEEP)]
+    for row, seconds in study:
+        cells = [" / ".join(f"{v:.2f}" for v in o) for o in row[1:]]
+        lines.append(f"| {row[0]} | {seconds:.2f} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def proxy_study(n_vertices, target=5000, k=40):
+    """Decimators for the proxy: time, folded faces, median error of k eigenvalues."""
+    V, F, _ = vase(n_vertices)
+    reference = laplace.LaplaceBeltrami(V, F).eigenpairs(k)[0][1:]
+    rows = []
+    choices = [
+        ("fast-simplification agg=3", 3),
+        ("fast-simplification agg=7", 7),
+        ("libigl decimate", None),
+    ]
+    saved = laplace.fast_simplification, laplace.SIMPLIFICATION_AGGRESSIVENESS
+    try:
+        for label, agg in choices:
+            if agg is None:
+                laplace.fast_simplification = None
+            else:
+                laplace.SIMPLIFICATION_AGGRESSIVENESS = agg
+            t0 = time.perf_counter()
+            proxy = laplace.ProxyMesh(V, F, target)
+            seconds = time.perf_counter() - t0
+            evals = laplace.LaplaceBeltrami(proxy.V, proxy.F).eigenpairs(k)[0][1:]
+            error = float(np.median(np.abs(evals / reference - 1)))
+            rows.append((label, seconds, len(proxy.V), proxy.n_folded, error))
+            print(f"  {label}: {seconds:.2f} s, error {error:.4f}", flush=True)
+            laplace.fast_simplification, laplace.SIMPLIFICATION_AGGRESSIVENESS = saved
+    finally:
+        laplace.fast_simplification, laplace.SIMPLIFICATION_AGGRESSIVENESS = saved
+    return rows
+
+
 def machine():
     return (
         f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, "
         f"scipy {scipy.__version__}, {platform.machine()}; "
-        f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}"
+        f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}; "
+        f"load average at the end {os.getloadavg()[0]:.1f} (shared machine: read ratios)"
     )
 
 
@@ -208,9 +263,13 @@ def main():
     sizes = (10000,) if args.quick else (10000, 50000, 200000)
 
     print(f"matching study on a {n_vertices}-vertex revolved vase grid")
-    n_actual, study = matching_study(n_vertices, args.seed)
+    n_actual, study = matching_study(n_vertices, args.seed, CONFIGS)
+    print(f"the same with normal noise of {NOISE} median edge lengths")
+    _, noisy = matching_study(n_vertices, args.seed, NOISY_CONFIGS, noise=NOISE)
     print("timings")
     timings = timing_study(sizes)
+    print("proxy decimation")
+    proxies = proxy_study(sizes[-1])
 
     lines = [
         "# Descriptor matching accuracy on partial objects",
@@ -223,19 +282,29 @@ def main():
         "geodesics are shortest edge paths.",
         "",
     ]
-    header = "| descriptor | s per object | " + " | ".join(
-        f"{int(k * 100)} % O_0 / O_eps / O_2eps / O_5eps / O_10eps" for k in KEEP
-    )
-    lines += [header + " |", "|---|---|" + "---|" * len(KEEP)]
-    for row, seconds in study:
-        cells = [" / ".join(f"{v:.2f}" for v in o) for o in row[1:]]
-        lines.append(f"| {row[0]} | {seconds:.2f} | " + " | ".join(cells) + " |")
+    lines += study_table(study)
+    lines += [
+        "",
+        f"## The same with noise: vertices moved along their normals by N(0, {NOISE} eps)",
+        "",
+    ]
+    lines += study_table(noisy)
     lines += ["", "## Time per descriptor (revolved vase grids)", ""]
     lines += ["| descriptor | " + " | ".join(f"{n // 1000}k" for n in sizes) + " |"]
     lines += ["|---|" + "---|" * len(sizes)]
     for label, times in timings:
         cells = ["skipped (minutes)" if t is None else f"{t:.2f} s" for t in times]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"## Proxy decimation, {sizes[-1] // 1000}k vertices to 5k "
+        "(time includes locating every input vertex on the proxy)",
+        "",
+        "| decimator | time | proxy vertices | folded faces | median error, 39 eigenvalues |",
+        "|---|---|---|---|---|",
+    ]
+    for label, seconds, n, folded, error in proxies:
+        lines.append(f"| {label} | {seconds:.2f} s | {n} | {folded} | {100 * error:.2f} % |")
     text = "\n".join(lines) + "\n"
     print(text)
     if not args.quick:

@@ -111,7 +111,7 @@ class LaplaceBeltrami:
         # can miss copies; computing a few more than asked keeps the returned
         # ones complete. ncv near 1.5 k keeps ARPACK's re-orthogonalisation
         # (the dominant cost at large k) below that of the default 2 k + 1.
-        wanted = min(self.n - 2, k + max(6, k // 10))
+        wanted = min(self.n - 2, k + max(6, k // 20))
         ncv = min(self.n - 1, max(2 * wanted + 1, 20) if wanted < 40 else int(1.5 * wanted) + 10)
         # A fixed start vector: ARPACK's own is random, so results would
         # differ from call to call.
