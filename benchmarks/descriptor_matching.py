@@ -50,7 +50,8 @@ NOISE = 0.3
 # interactive ones.
 CONFIGS = (
     ("curvature", "curvature", {}),
-    ("curvature, radii x2", "curvature", {"radii": (0.01, 0.02, 0.04)}),
+    ("curvature r=(0.005, 0.01, 0.02)", "curvature", {"radii": (0.005, 0.01, 0.02)}),
+    ("curvature r=(0.01, 0.02, 0.04)", "curvature", {"radii": (0.01, 0.02, 0.04)}),
     ("iks (5k proxy)", "iks", {}),
     ("iks (full mesh)", "iks", {"proxy_vertices": None}),
     ("hks k=300 (paper)", "hks", {"eigenpairs": 300}),

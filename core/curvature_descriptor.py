@@ -52,7 +52,7 @@ import scipy.sparse.linalg as spla
 from .laplace import cotangent_operators
 from .progress import report
 
-DEFAULT_RADII = (0.005, 0.01, 0.02)
+DEFAULT_RADII = (0.0075, 0.015, 0.03)
 
 
 def pointwise_curvatures(V, F, L=None, M=None):
