@@ -49,7 +49,8 @@ NOISE = 0.3
 # (label, descriptor name, options): the paper-faithful settings and the
 # interactive ones.
 CONFIGS = (
-    ("curvature", "curvature", {}),
+    ("curvature (50k proxy above 100k)", "curvature", {}),
+    ("curvature, always full mesh", "curvature", {"proxy_vertices": None}),
     ("curvature r=(0.005, 0.01, 0.02)", "curvature", {"radii": (0.005, 0.01, 0.02)}),
     ("curvature r=(0.01, 0.02, 0.04)", "curvature", {"radii": (0.01, 0.02, 0.04)}),
     ("iks (5k proxy)", "iks", {}),
@@ -192,7 +193,7 @@ def timing_study(sizes):
         times = []
         for n in sizes:
             full_mesh = options.get("proxy_vertices", "auto") is None or name in ("hks", "wks")
-            if name != "curvature" and full_mesh and "proxy" not in label and n > 60000:
+            if name != "curvature" and full_mesh and "5k proxy" not in label and n > 60000:
                 times.append(None)
                 continue
             V, F, _ = vase(n)

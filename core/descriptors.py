@@ -11,7 +11,8 @@ Names
 -----
 ``"curvature"``
     Shape index and curvedness at three smoothing radii
-    (`core.curvature_descriptor`); full mesh, no eigenpairs.
+    (`core.curvature_descriptor`); no eigenpairs; full mesh up to 100k
+    vertices, a 50k proxy above.
 ``"iks"``
     Heat diffusion in local domains (`core.iks`), our reading of the
     paper's IKS; by default on a 5k-vertex proxy.
@@ -47,6 +48,11 @@ DEFAULT_DESCRIPTOR = "curvature"
 PAPER_DESCRIPTOR = "iks"
 PAPER_EIGENPAIRS = 300
 IKS_PROXY_VERTICES = 5000
+# Above this size the curvature is computed on a proxy of CURVATURE_PROXY_VERTICES:
+# its smallest radius spans about 1.5 proxy edges, so the proxy keeps what
+# the descriptor measures, and conjugate gradients need far fewer iterations.
+CURVATURE_PROXY_ABOVE = 100_000
+CURVATURE_PROXY_VERTICES = 50_000
 
 
 def standardize(X):
@@ -103,7 +109,8 @@ def compute_descriptor(
     proxy_vertices : int, None or "auto"
         Compute on a decimated proxy of about this many vertices and carry
         the values back by barycentric interpolation; None computes on the
-        full mesh. "auto" means 5000 for "iks" and the full mesh otherwise.
+        full mesh. "auto" means 5000 for "iks", 50000 for "curvature" on
+        meshes above 100k vertices, and the full mesh otherwise.
     n_times : int
         HKS time samples.
     n_energies : int
@@ -133,7 +140,11 @@ def compute_descriptor(
     if V.ndim != 2 or V.shape[1] != 3 or F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
         raise ValueError("compute_descriptor needs V (n, 3) and F (m, 3) of a validated mesh")
     if proxy_vertices == "auto":
-        proxy_vertices = IKS_PROXY_VERTICES if name == "iks" else None
+        proxy_vertices = None
+        if name == "iks":
+            proxy_vertices = IKS_PROXY_VERTICES
+        elif name == "curvature" and len(V) > CURVATURE_PROXY_ABOVE:
+            proxy_vertices = CURVATURE_PROXY_VERTICES
     if proxy_vertices is not None:
         report(progress, 0.0, "decimating to a proxy mesh")
         proxy = ProxyMesh(V, F, proxy_vertices)

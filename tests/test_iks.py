@@ -45,11 +45,10 @@ def test_cutting_far_geometry_leaves_the_signature_unchanged(vase):
     Vc, Fc, kept = keep_faces(V, F, V[F].mean(axis=1)[:, 1] < 0.6)
     full = local_heat_signature(V, F)[kept]
     cut = local_heat_signature(Vc, Fc)
-    # The mean edge length (the unit of the scales) changes a little with the
-    # cut; far from the cut the signature moves by a small share of its spread.
+    # Vertices whose domains do not reach the cut (domain radius about 0.1
+    # here) keep exactly the same signature: nothing outside a domain counts.
     far = V[kept][:, 1] < 0.4
-    change = np.abs(full - cut)[far].mean(axis=0) / full.std(axis=0)
-    assert change.max() < 0.05
+    assert np.allclose(full[far], cut[far], rtol=0, atol=1e-10)
     # Near the new boundary heat is reflected and the signature does change.
     near = V[kept][:, 1] > 0.55
     assert (np.abs(full - cut)[near].mean(axis=0) / full.std(axis=0)).max() > 0.2
