@@ -41,8 +41,9 @@ Speed
 -----
 All domains have the same size, so the solves are batched dense linear
 algebra (``numpy.linalg.solve`` on stacks of small matrices). With the
-default 48-vertex domains this costs about 1 s per 5k vertices; run it on a
-decimated proxy (`core.laplace.ProxyMesh`) for large meshes.
+default 48-vertex domains this costs about 0.5 s per 5k vertices (7 s at
+50k); `core.descriptors.compute_descriptor` runs it on a 5k-vertex proxy
+(`core.laplace.ProxyMesh`) by default.
 """
 
 from __future__ import annotations
