@@ -74,7 +74,7 @@ def available_methods():
     return methods, missing
 
 
-def make_case(level, rng, vertices, noise):
+def make_case(level, rng, vertices, noise, imperfection=0.0):
     """One posed, damaged pot keeping about `level` of its surface.
 
     The intact pot is made with `vertices / level` vertices so that what
@@ -83,7 +83,8 @@ def make_case(level, rng, vertices, noise):
     """
     kind = KINDS[rng.integers(len(KINDS))]
     pot = make_pot(kind, rng=rng, n_vertices=round(vertices / level),
-                   handles=int(rng.integers(0, 3)), bumps=int(rng.integers(0, 4)))
+                   handles=int(rng.integers(0, 3)), bumps=int(rng.integers(0, 4)),
+                   imperfection=imperfection)
     area = igl.doublearea(pot.V, pot.F).sum()
     if level < 1.0:
         # The broken chunk takes about 1-2 % more of the area.
@@ -96,7 +97,7 @@ def make_case(level, rng, vertices, noise):
     return pot, kept
 
 
-def run(n, seed, vertices, names, noise, progress=print):
+def run(n, seed, vertices, names, noise, imperfection=0.0, progress=print):
     methods, missing = available_methods()
     unknown = [m for m in names if m not in methods and m not in missing]
     if unknown:
@@ -112,7 +113,7 @@ def run(n, seed, vertices, names, noise, progress=print):
         kept, kept_area = [], []
         for i in range(n):
             case_rng = np.random.default_rng([seed, li, i])
-            pot, fraction = make_case(level, case_rng, vertices, noise)
+            pot, fraction = make_case(level, case_rng, vertices, noise, imperfection)
             kept_area.append(fraction)
             diag = float(np.linalg.norm(np.ptp(pot.V, axis=0)))
             centroid = pot.V.mean(axis=0)
@@ -173,11 +174,13 @@ def main(argv=None):
                         help="comma-separated: pca, normal_lines, detect, detect_paper")
     parser.add_argument("--noise", type=float, default=0.05,
                         help="noise along normals, fraction of the mean edge length")
+    parser.add_argument("--imperfection", type=float, default=0.0,
+                        help="hand-made irregularity (oval, wobble), fraction of the radius")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results"
                         / "axis_accuracy.md")
     args = parser.parse_args(argv)
     names = [m.strip() for m in args.methods.split(",") if m.strip()]
-    rows, missing = run(args.n, args.seed, args.vertices, names, args.noise)
+    rows, missing = run(args.n, args.seed, args.vertices, names, args.noise, args.imperfection)
     text = table(rows)
     print(text)
     machine = (f"{os.cpu_count()} cores ({platform.machine()}), Python "
@@ -192,7 +195,8 @@ def main(argv=None):
         f"{args.n} pots per level (vase, bowl, bottle, jar; 0-2 handles, 0-3 bumps), about "
         f"{args.vertices} vertices each after damage, irregular triangulation, cut by a "
         "random cube and one chunk broken out (below 100 %), noise "
-        f"{args.noise:g} x mean edge along normals, random pose. Success: angle < "
+        f"{args.noise:g} x mean edge along normals, hand-made imperfection "
+        f"{args.imperfection:g} x radius, random pose. Success: angle < "
         f"{SUCCESS_ANGLE:g} deg and offset < {100 * SUCCESS_OFFSET:g} % of the diagonal; "
         "a method that raises or returns no axis counts as 90 deg and infinite offset.\n\n"
         "Area kept and vertices are medians over the pots of a level.\n\n"

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import igl
 import numpy as np
+import scipy.sparse as sp
 
 from .axis import Axis
 from .validate import validate_mesh, validate_points
@@ -271,17 +272,41 @@ def normal_line_axis(V, N, weights=None, rng=None, iterations=30):
     return fit_normal_lines(V, N, weights, rng, iterations=iterations).axis
 
 
-def vertex_normals_and_areas(V, F):
-    """Area-weighted vertex normals (n, 3) and vertex areas (n,) (a third of each face)."""
+def vertex_normals_and_areas(V, F, smoothing=0):
+    """Area-weighted vertex normals and vertex areas of a mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    smoothing : int
+        Rounds of area-weighted averaging of each normal with its one-ring
+        neighbours. Scan noise of a few percent of the edge length tilts
+        vertex normals by degrees; two rounds cut that several-fold at a
+        bias of a few hundredths of a degree on the fitted axis.
+
+    Returns
+    -------
+    N : (n, 3) float
+        Unit normals (zero rows for unreferenced vertices).
+    area : (n,) float
+        A third of the area of each incident face, summed.
+    """
     N = igl.per_vertex_normals(
         V, F, igl.PerVertexNormalsWeightingType.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA
     )
+    N = np.nan_to_num(N)
     area = np.bincount(F.ravel(), weights=np.repeat(igl.doublearea(V, F) / 6.0, 3),
                        minlength=len(V))
-    return np.nan_to_num(N), area
+    if smoothing > 0:
+        average = igl.adjacency_matrix(F).astype(float) @ sp.diags(area) + sp.diags(area)
+        for _ in range(int(smoothing)):
+            N = average @ N
+            N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    return N, area
 
 
-def normal_line_axis_mesh(V, F, weights=None, rng=None, iterations=30):
+def normal_line_axis_mesh(V, F, weights=None, rng=None, iterations=30, smoothing=2):
     """Robust normal-line axis of a triangle mesh.
 
     Parameters
@@ -293,6 +318,10 @@ def normal_line_axis_mesh(V, F, weights=None, rng=None, iterations=30):
         multiply each vertex's area.
     rng : None, int or numpy.random.Generator
     iterations : int
+        Most reweighting iterations.
+    smoothing : int
+        Rounds of one-ring averaging of the vertex normals against scan
+        noise (see `vertex_normals_and_areas`).
 
     Returns
     -------
@@ -304,7 +333,7 @@ def normal_line_axis_mesh(V, F, weights=None, rng=None, iterations=30):
         Bad mesh (see `validate_mesh`) or an axis the normals do not determine.
     """
     mesh = validate_mesh(V, F)
-    N, area = vertex_normals_and_areas(mesh.V, mesh.F)
+    N, area = vertex_normals_and_areas(mesh.V, mesh.F, smoothing)
     if weights is not None:
         weights = np.asarray(weights, dtype=float).reshape(-1)
         if len(weights) != len(mesh.vertex_map):

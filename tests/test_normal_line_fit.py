@@ -102,3 +102,14 @@ def test_pca_axis_on_clean_pots_and_its_weakness():
         assert axis.offset_to(pot.axis, pot.V.mean(axis=0)) < 0.005 * diagonal(pot.V)
     half = random_pose(cut_pot(make_pot("vase", rng=2, n_vertices=4000), 0.4, rng=0), rng=3)
     assert pca_axis(half.V, half.F).angle_to(half.axis) > 2  # why it is only a baseline
+
+
+def test_smoothing_normals_tames_scan_noise():
+    # A noisy piece of a shallow bowl is nearly a spherical cap: raw vertex
+    # normals tilted by noise leave the axis barely determined.
+    pot = random_pose(cut_pot(make_pot("bowl", rng=1, n_vertices=6000), 0.3, rng=1), rng=1,
+                      noise=0.2)
+    raw = normal_line_axis_mesh(pot.V, pot.F, rng=0, smoothing=0).angle_to(pot.axis)
+    smooth = normal_line_axis_mesh(pot.V, pot.F, rng=0, smoothing=2).angle_to(pot.axis)
+    assert smooth < 3.0
+    assert smooth < 0.3 * raw
