@@ -63,6 +63,10 @@ class Pot:
         symmetric body.
     name : str
         What was made and done to it, e.g. ``"jar, handles=1, cut 0.50"``.
+    source : (n,) int
+        Index of each vertex in the intact mesh it was cut from (by default
+        `arange(n)`): carries per-vertex ground truth, such as the ring index
+        of `revolved_grid`, through `cut_pot` and `break_pot`.
     """
 
     V: np.ndarray
@@ -70,6 +74,11 @@ class Pot:
     axis: Axis
     handle: np.ndarray
     name: str = "pot"
+    source: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.source is None:
+            self.source = np.arange(len(self.V))
 
 
 @dataclass
@@ -560,7 +569,7 @@ def add_noise(pot, amount, rng=None):
     sigma = amount * igl.avg_edge_length(pot.V, pot.F)
     V = pot.V + rng.normal(0.0, sigma, len(pot.V))[:, None] * N
     return Pot(V=V, F=pot.F.copy(), axis=pot.axis, handle=pot.handle.copy(),
-               name=f"{pot.name}, noise {amount:g}")
+               name=f"{pot.name}, noise {amount:g}", source=pot.source.copy())
 
 
 def _face_areas(V, F):
@@ -584,7 +593,7 @@ def _keep_faces(pot, keep, name, min_part=0.01):
     used[F.ravel()] = True
     new_index = np.cumsum(used) - 1
     return Pot(V=pot.V[used], F=new_index[F], axis=pot.axis, handle=pot.handle[used],
-               name=f"{pot.name}, {name}")
+               name=f"{pot.name}, {name}", source=pot.source[used])
 
 
 def cut_pot(pot, keep=0.5, rng=None):
@@ -708,7 +717,7 @@ def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0, noise=0.0):
     A[:3, 3] = rng.normal(0.0, shift * k * diag, 3)
     V = pot.V @ A[:3, :3].T + A[:3, 3]
     posed = Pot(V=V, F=pot.F.copy(), axis=pot.axis.transformed(A), handle=pot.handle.copy(),
-                name=f"{pot.name}, posed")
+                name=f"{pot.name}, posed", source=pot.source.copy())
     return add_noise(posed, noise, rng) if noise > 0 else posed
 
 
@@ -731,6 +740,15 @@ def revolved_grid(profile_xy, n_theta):
     ring_index : (n,) int
         Profile-sample index of each vertex: all vertices with the same
         ring index are mutual axial-symmetry correspondences.
+
+    Examples
+    --------
+    Partial versions keep the ground truth through `Pot.source`:
+
+    >>> V, F, ring = revolved_grid(profile, 128)
+    >>> pot = Pot(V, F, Axis([0, 1, 0], [0, 0, 0]), np.zeros(len(V), bool))
+    >>> half = cut_pot(pot, 0.5, rng=0)
+    >>> half_ring = ring[half.source]
     """
     P = np.asarray(profile_xy, dtype=float)
     if P.ndim != 2 or P.shape[1] != 2 or len(P) < 2:

@@ -4,8 +4,10 @@ import pytest
 from scipy.spatial import cKDTree
 
 from core.axis import Axis, frame_from_axis
+from core.normal_line_fit import normal_line_axis_mesh
 from core.synthetic import (
     KINDS,
+    Pot,
     add_noise,
     break_pot,
     cut_pot,
@@ -198,6 +200,32 @@ def test_revolved_grid_ring_index_gives_symmetric_sets():
     open_V, open_F, open_ring = revolved_grid(profile[1:-1], 16)
     assert len(open_V) == 4 * 16 and set(open_ring) == {0, 1, 2, 3}
     assert len(igl.boundary_loop_all(open_F)) == 2
+
+
+def test_ground_truth_survives_cuts_through_source():
+    profile = np.column_stack([0.3 + 0.1 * np.sin(np.linspace(0, 3, 60)), np.linspace(0, 1, 60)])
+    V, F, ring = revolved_grid(profile, 96)
+    pot = Pot(V, F, Axis([0.0, 1.0, 0.0], [0.0, 0.0, 0.0]), np.zeros(len(V), dtype=bool))
+    part = random_pose(cut_pot(pot, 0.25, rng=3), rng=4)
+    kept_ring = ring[part.source]
+    radius, height = axis_coordinates(part.V, part.axis)
+    scale = np.median(radius / profile[kept_ring, 0])
+    np.testing.assert_allclose(radius, scale * profile[kept_ring, 0], rtol=1e-9)
+    # Heights agree up to the pose's sign and offset.
+    h = profile[kept_ring, 1]
+    fit = np.polyfit(h, height, 1)
+    np.testing.assert_allclose(np.polyval(fit, h), height, atol=1e-9 * scale)
+    assert abs(abs(fit[0]) - scale) < 1e-9 * scale
+
+
+def test_imperfect_pot_keeps_its_axis():
+    pot = random_pose(make_pot("jar", rng=2, n_vertices=5000, imperfection=0.02), rng=2)
+    radius, _ = axis_coordinates(pot.V, pot.axis)
+    exact = random_pose(make_pot("jar", rng=2, n_vertices=5000), rng=2)
+    r0, _ = axis_coordinates(exact.V, exact.axis)
+    # Noticeably out of round, yet no other axis fits it better.
+    assert np.abs(radius / r0.clip(1e-9) - 1)[r0 > 0.1 * r0.max()].max() > 0.02
+    assert normal_line_axis_mesh(pot.V, pot.F, rng=0).angle_to(pot.axis) < 0.3
 
 
 def test_bad_arguments_are_rejected():
