@@ -177,7 +177,7 @@ def fit_normal_lines(V, N, weights=None, rng=None, *, iterations=30, hypotheses=
             new = -new
         change = np.linalg.norm(new - best)
         best = new
-        if change < 1e-9:
+        if change < 1e-8:
             break
 
     final_w = wu * robust
@@ -369,7 +369,8 @@ def pca_axis(V, F):
     s = T.sum(axis=1)
     centroid = (area @ s) / (3 * total)
     # Integral of x xᵀ over a triangle: A / 12 (Σ vᵢ vᵢᵀ + s sᵀ), s = Σ vᵢ.
-    second = (np.einsum("m,mki,mkj->ij", area, T, T) + np.einsum("m,mi,mj->ij", area, s, s))
+    second = sum((T[:, k] * area[:, None]).T @ T[:, k] for k in range(3))
+    second = second + (s * area[:, None]).T @ s
     cov = second / (12 * total) - np.outer(centroid, centroid)
     evals, evecs = np.linalg.eigh(cov)
     low_gap, high_gap = evals[1] - evals[0], evals[2] - evals[1]
