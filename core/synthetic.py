@@ -378,8 +378,11 @@ def _add_handle(V, F, labels, section, spacing, wall_thickness, irregular, rng, 
     wall = hi - lo
     s_top = lo + wall * rng.uniform(0.72, 0.85)
     s_bottom = lo + wall * rng.uniform(0.30, 0.50)
-    half_width = wall_thickness * rng.uniform(1.0, 1.6)  # along the circumference
+    # Handles are thicker than thin walls, and span a few triangles even on
+    # coarse meshes (their footprint must contain vertices).
+    half_width = max(wall_thickness, 0.035, 1.2 * spacing) * rng.uniform(1.0, 1.6)
     half_depth = half_width * rng.uniform(0.55, 1.0)  # across: strap handles are flat
+    # (half_width runs along the circumference)
     gap = 1.5 * spacing
     curve = _handle_curve(section, s_top, s_bottom, theta_h, gap, rng)
 
@@ -522,9 +525,12 @@ def make_pot(kind="vase", *, rng=None, n_vertices=20000, wall_thickness=0.04, ha
                 V, F, labels = _add_handle(V, F, labels, section, spacing, wall_thickness,
                                            irregular, rng, theta_h)
                 break
-            except ValueError:
+            except ValueError as err:
                 if attempt == 4:
-                    raise
+                    raise ValueError(
+                        f"could not attach handle {i + 1} of {handles} ({err}); the mesh is "
+                        f"too coarse for it: use more than {n_vertices} vertices"
+                    ) from err
     mask = np.r_[mask, labels[len(mask):] < 0]
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
