@@ -1,9 +1,13 @@
+import json
+from pathlib import Path
+
 import igl
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 from core.axis import Axis, frame_from_axis
+from core.meshio import read_mesh
 from core.normal_line_fit import normal_line_axis_mesh
 from core.synthetic import (
     KINDS,
@@ -235,3 +239,15 @@ def test_bad_arguments_are_rejected():
         cut_pot(make_pot("jar", rng=0, n_vertices=1000), keep=1.5)
     with pytest.raises(ValueError):
         revolved_grid(np.array([[1.0, 0.0], [-1.0, 1.0]]), 8)
+
+
+def test_bundled_sample_matches_its_truth():
+    root = Path(__file__).resolve().parents[1] / "samples"
+    V, F = read_mesh(root / "broken_jar.ply")
+    truth = json.loads((root / "broken_jar.truth.json").read_text())
+    assert (len(V), len(F)) == (truth["vertices"], truth["faces"])
+    assert 15000 <= len(V) <= 20000
+    assert 0.5 <= truth["remaining_area_fraction"] <= 0.6
+    assert validate_mesh(V, F).notes == []
+    axis = Axis.from_dict(truth["axis"])
+    assert normal_line_axis_mesh(V, F, rng=0).angle_to(axis) < 0.5
