@@ -13,7 +13,11 @@ made robust by MSAC over random small sets of normals followed by iterative
 reweighting (Tukey's biweight on the residual, scale from the median absolute
 residual), so the trimmed fit describes the symmetric body only.
 
-Also here: `pca_axis`, the area-weighted principal axis, the crudest baseline.
+`NormalLines` prepares the lines once for fits under many weightings (a
+detector refining on candidate supports); `fit_normal_lines` and
+`normal_line_axis` are one-off forms, `normal_line_axis_mesh` starts from a
+mesh (area weights, smoothed vertex normals). Also here: `pca_axis`, the
+area-weighted principal axis, the crudest baseline.
 """
 
 from __future__ import annotations
@@ -87,9 +91,11 @@ def _moments(P, w):
     return (P * w[:, None]).T @ P
 
 
-def fit_normal_lines(V, N, weights=None, rng=None, *, iterations=30, hypotheses=64,
-                     sample_size=8):
-    """Robustly fit the axis that the normal lines (V, N) meet.
+class NormalLines:
+    """The normal lines of a surface, prepared once for repeated robust axis fits.
+
+    A detector refining its axis on several candidate supports pays for the
+    Plücker coordinates once; each `fit` costs a few passes over the lines.
 
     Parameters
     ----------
@@ -97,109 +103,139 @@ def fit_normal_lines(V, N, weights=None, rng=None, *, iterations=30, hypotheses=
         Points on the surface.
     N : (n, 3) float
         Normals at the points (any length; zero rows are ignored).
-    weights : (n,) float, optional
-        Non-negative prior weight of each point (for example its area, or
-        the symmetric support found by a detector).
-    rng : None, int or numpy.random.Generator
-        Seed for the random sets of normals of the robust start.
-    iterations : int
-        Most reweighting iterations (it stops earlier once the axis settles).
-    hypotheses : int
-        Random sets of `sample_size` normal lines tried for the robust start
-        (0: start from the plain least-squares fit).
-    sample_size : int
-        Normal lines per random set.
-
-    Returns
-    -------
-    NormalLineFit
 
     Raises
     ------
     ValueError
-        Shapes do not match, fewer than 6 usable normals, or the normals do
-        not determine an axis: all parallel (a plane: any perpendicular axis
-        fits) or all through one point (a sphere: any axis through its
-        centre fits).
+        Shapes do not match, or fewer than 6 points have a normal.
     """
-    V = validate_points(V)
-    N = validate_points(N, "N")
-    if len(N) != len(V):
-        raise ValueError(f"V and N must have the same length; got {len(V)} and {len(N)}")
-    w = np.ones(len(V)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-    if len(w) != len(V) or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise ValueError("weights must be one finite, non-negative number per point")
-    length = np.linalg.norm(N, axis=1)
-    usable = (length > 0) & (w > 0)
-    if usable.sum() < 6:
-        raise ValueError("at least 6 points with a normal and a positive weight are needed")
-    rng = np.random.default_rng(rng)
 
-    # Work in coordinates centred on the weighted centroid and scaled to unit
-    # RMS radius, so that moments and directions are of the same magnitude.
-    Vu, Nu, wu = V[usable], N[usable] / length[usable, None], w[usable]
-    wu = wu / wu.sum()
-    centre = wu @ Vu
-    size = float(np.sqrt(wu @ np.sum((Vu - centre) ** 2, axis=1)))
-    if size == 0:
-        raise ValueError("all points coincide")
-    X = (Vu - centre) / size
-    P = np.hstack([np.cross(X, Nu), Nu])  # residual of line i: P[i] @ (c, c̄)
+    def __init__(self, V, N):
+        V = validate_points(V)
+        N = validate_points(N, "N")
+        if len(N) != len(V):
+            raise ValueError(f"V and N must have the same length; got {len(V)} and {len(N)}")
+        length = np.linalg.norm(N, axis=1)
+        self.n = len(V)
+        self.usable = length > 0
+        if self.usable.sum() < 6:
+            raise ValueError("at least 6 points with a non-zero normal are needed")
+        # Centred and scaled to unit RMS radius, so that moments and
+        # directions are of the same magnitude.
+        Vu = V[self.usable]
+        self.centre = Vu.mean(axis=0)
+        self.size = float(np.sqrt(np.mean(np.sum((Vu - self.centre) ** 2, axis=1))))
+        if self.size == 0:
+            raise ValueError("all points coincide")
+        self.X = (Vu - self.centre) / self.size
+        self.N = N[self.usable] / length[self.usable, None]
+        self.P = np.hstack([np.cross(self.X, self.N), self.N])  # residual: P @ (c, c̄)
 
-    D = _moments(P[:, 3:], wu)
-    d_evals = np.linalg.eigvalsh(D)
-    if d_evals[1] < 1e-6 * d_evals[2]:
-        raise ValueError(
-            "the normals are all parallel (a flat surface): every perpendicular axis "
-            "fits equally well, so no axis can be found"
+    def fit(self, weights=None, rng=None, *, iterations=30, hypotheses=64, sample_size=8):
+        """Robustly fit the axis that the (weighted) normal lines meet.
+
+        Parameters
+        ----------
+        weights : (n,) float, optional
+            Non-negative prior weight of each point (for example its area,
+            or the symmetric support found by a detector).
+        rng : None, int or numpy.random.Generator
+            Seed for the random sets of normals of the robust start.
+        iterations : int
+            Most reweighting iterations (it stops once the axis settles).
+        hypotheses : int
+            Random sets of `sample_size` normal lines tried for the robust
+            start (0: start from the plain least-squares fit).
+        sample_size : int
+            Normal lines per random set.
+
+        Returns
+        -------
+        NormalLineFit
+
+        Raises
+        ------
+        ValueError
+            Bad weights, fewer than 6 weighted normals, or normals that do not
+            determine an axis: all parallel (a plane: any perpendicular axis
+            fits) or all through one point (a sphere: any axis through its
+            centre fits).
+        """
+        w = np.ones(self.n) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+        if len(w) != self.n or not np.all(np.isfinite(w)) or np.any(w < 0):
+            raise ValueError("weights must be one finite, non-negative number per point")
+        w = w[self.usable]
+        if np.count_nonzero(w) < 6:
+            raise ValueError("at least 6 points with a normal and a positive weight are needed")
+        rng = np.random.default_rng(rng)
+        w = w / w.sum()
+        P = self.P
+
+        d_evals = np.linalg.eigvalsh(_moments(self.N, w))
+        if d_evals[1] < 1e-6 * d_evals[2]:
+            raise ValueError(
+                "the normals are all parallel (a flat surface): every perpendicular axis "
+                "fits equally well, so no axis can be found"
+            )
+
+        c, c_bar, _ = _solve_complex(_moments(P, w))
+        best = np.concatenate([c, c_bar])
+        # Robust statistics (MSAC cost, residual scale) need no more than a
+        # random subset of the weighted lines.
+        weighted = np.flatnonzero(w)
+        probe = (np.sort(rng.choice(weighted, PROBE_SIZE, replace=False))
+                 if len(weighted) > PROBE_SIZE else weighted)
+        if hypotheses > 0:
+            best = _msac_start(P, w, best, rng, hypotheses, sample_size, probe)
+
+        robust = np.ones(len(P))
+        done = 0
+        while done < iterations:
+            done += 1
+            r = P @ best
+            u = r / (TUKEY_C * _robust_scale(r[probe], w[probe]))
+            robust = np.where(np.abs(u) < 1, (1 - u**2) ** 2, 0.0)
+            c, c_bar, _ = _solve_complex(_moments(P, w * robust))
+            new = np.concatenate([c, c_bar])
+            if new[:3] @ best[:3] < 0:
+                new = -new
+            change = np.linalg.norm(new - best)
+            best = new
+            if change < 1e-8:
+                break
+
+        r = P[probe] @ best
+        if _meet_in_a_point(self.X[probe], self.N[probe], w[probe], r):
+            raise ValueError(
+                "the normals do not determine an axis: they meet (nearly) in one point, as on "
+                "a sphere, where every axis through the centre fits"
+            )
+        c, c_bar = best[:3], best[3:]
+        out_w = np.zeros(self.n)
+        out_w[self.usable] = w * robust
+        out_w /= out_w.max() if out_w.max() > 0 else 1.0
+        return NormalLineFit(
+            axis=Axis(c, self.centre + self.size * np.cross(c, c_bar)),
+            pitch=float(c @ c_bar),
+            weights=out_w,
+            scale=_robust_scale(r, w[probe]),
+            iterations=done,
         )
 
-    c, c_bar, _ = _solve_complex(_moments(P, wu))
-    best = np.concatenate([c, c_bar])
-    # Robust statistics (MSAC cost, residual scale) need no more than a
-    # random subset of the lines.
-    probe = np.sort(rng.choice(len(P), PROBE_SIZE, replace=False)) if len(P) > PROBE_SIZE else (
-        np.arange(len(P)))
-    if hypotheses > 0:
-        best = _msac_start(P, wu, best, rng, hypotheses, sample_size, probe)
 
-    robust = np.ones(len(P))
-    done = 0
-    while done < iterations:
-        done += 1
-        r = P @ best
-        scale = _robust_scale(r[probe], wu[probe])
-        u = r / (TUKEY_C * scale)
-        robust = np.where(np.abs(u) < 1, (1 - u**2) ** 2, 0.0)
-        c, c_bar, _ = _solve_complex(_moments(P, wu * robust))
-        new = np.concatenate([c, c_bar])
-        if new[:3] @ best[:3] < 0:
-            new = -new
-        change = np.linalg.norm(new - best)
-        best = new
-        if change < 1e-8:
-            break
+def fit_normal_lines(V, N, weights=None, rng=None, *, iterations=30, hypotheses=64,
+                     sample_size=8):
+    """Robustly fit the axis that the normal lines (V, N) meet.
 
-    final_w = wu * robust
-    if _meet_in_a_point(X[probe], Nu[probe], wu[probe], (P[probe] @ best)):
-        raise ValueError(
-            "the normals do not determine an axis: they meet (nearly) in one point, as on "
-            "a sphere, where every axis through the centre fits"
-        )
-    c, c_bar = best[:3], best[3:]
-    pitch = float(c @ c_bar)
-    point = centre + size * np.cross(c, c_bar)
-    out_w = np.zeros(len(V))
-    out_w[usable] = final_w
-    out_w /= out_w.max() if out_w.max() > 0 else 1.0
-    r = P[probe] @ best
-    return NormalLineFit(
-        axis=Axis(c, point),
-        pitch=pitch,
-        weights=out_w,
-        scale=_robust_scale(r, wu[probe]),
-        iterations=done,
-    )
+    One-off form of `NormalLines(V, N).fit(...)`; see there for the
+    parameters and errors.
+
+    Returns
+    -------
+    NormalLineFit
+    """
+    return NormalLines(V, N).fit(weights, rng, iterations=iterations, hypotheses=hypotheses,
+                                 sample_size=sample_size)
 
 
 def _meet_in_a_point(X, N, w, r):

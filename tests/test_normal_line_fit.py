@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from core.normal_line_fit import (
+    NormalLines,
     fit_normal_lines,
     normal_line_axis,
     normal_line_axis_mesh,
@@ -113,3 +114,17 @@ def test_smoothing_normals_tames_scan_noise():
     smooth = normal_line_axis_mesh(pot.V, pot.F, rng=0, smoothing=2).angle_to(pot.axis)
     assert smooth < 3.0
     assert smooth < 0.3 * raw
+
+
+def test_prepared_lines_fit_many_supports():
+    pot = random_pose(make_pot("bottle", rng=7, n_vertices=5000, handles=2), rng=3)
+    N, area = vertex_normals_and_areas(pot.V, pot.F, smoothing=2)
+    lines = NormalLines(pot.V, N)
+    whole = lines.fit(area, rng=0)
+    again = fit_normal_lines(pot.V, N, area, rng=0)
+    np.testing.assert_allclose(whole.axis.direction, again.axis.direction, atol=1e-12)
+    body = lines.fit(area * ~pot.handle, rng=0, hypotheses=0)
+    assert body.axis.angle_to(pot.axis) < 0.1
+    assert np.all(body.weights[pot.handle] == 0)  # no weight where the prior has none
+    with pytest.raises(ValueError, match="weights"):
+        lines.fit(np.ones(3))
