@@ -607,8 +607,10 @@ def cut_pot(pot, keep=0.5, rng=None):
 
     The cube (side = bounding-box diagonal, random orientation) is slid along
     a random direction through the pot until the area outside it is `keep`
-    of the whole; the faces inside are removed. As in the paper's partial
-    objects, what remains is one piece with a straight-edged cut.
+    of the whole; the faces inside are removed, as for the paper's partial
+    objects (which kept a fraction of the volume; here it is the area).
+    Separate parts with less than 1 % of the remaining area (crumbs, such
+    as a sliver of handle) are dropped with their vertices.
 
     Parameters
     ----------
@@ -656,7 +658,9 @@ def break_pot(pot, fragments=1, size=0.2, rng=None):
     a sphere of radius `size` times the bounding-box diagonal whose radius is
     perturbed by random low and high frequency waves over the direction, so
     the break line is irregular and noisy. A chunk larger than the wall
-    thickness goes through both walls.
+    thickness goes through both walls. The break edges stay open, as in a
+    scan of the surface (no fracture faces are made). Separate parts with
+    less than 1 % of the remaining area are dropped.
 
     Parameters
     ----------
