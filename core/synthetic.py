@@ -746,7 +746,9 @@ def revolved_grid(profile_xy, n_theta):
     -------
     V : (n, 3) float
     F : (k, 3) int
-        Consistently oriented triangles (two per grid quad, a fan at poles).
+        Consistently oriented triangles (two per grid quad, a fan at poles);
+        normals point to the right of the profile's direction of travel in
+        the (x, y) half-plane, i.e. outward for a profile running upward.
     ring_index : (n,) int
         Profile-sample index of each vertex: all vertices with the same
         ring index are mutual axial-symmetry correspondences.

@@ -197,6 +197,7 @@ def test_revolved_grid_ring_index_gives_symmetric_sets():
     assert validate_mesh(V, F).notes == []
     assert igl.is_edge_manifold(F)[0]
     assert len(igl.boundary_facets(F)[0]) == 0  # both ends on the axis: closed
+    assert signed_volume(V, F) > 0  # the profile runs upward: normals point outward
     for i, (x, y) in enumerate(profile):
         members = V[ring == i]
         np.testing.assert_allclose(np.hypot(members[:, 0], members[:, 2]), x, atol=1e-12)
