@@ -229,25 +229,29 @@ def _revolve_section(section, spacing, irregular, rng):
     Returns V (n, 3), F (m, 3), s (n,) arc length and theta (n,) angle of each vertex.
     """
     L = section.length
+    # Rings per unit arc length: the nominal spacing, varied smoothly along
+    # the section when irregular (scans are denser in places, by up to about
+    # +-25 %), and refined where the section turns sharply (the rim, the
+    # foot) so that no two rings are more than ~30 degrees apart there.
+    grid = np.linspace(0, L, 4000)
+    nominal = np.ones_like(grid) / spacing
     if irregular:
-        # Ring spacing varies smoothly along the section (scans are denser
-        # in places) by up to about +-25 %.
-        grid = np.linspace(0, L, 200)
         phase = rng.uniform(0, 2 * np.pi, 3)
         freq = rng.uniform(1, 4, 3) * 2 * np.pi / L
-        density = 1 + 0.25 * np.mean(np.sin(freq[:, None] * grid + phase[:, None]), axis=0)
-        arc = np.r_[0, np.cumsum(density[1:] / spacing * np.diff(grid))]
-        n_rings = max(3, round(arc[-1]))
-        ring_s = np.interp(np.linspace(0, arc[-1], n_rings + 1), arc, grid)
-    else:
-        n_rings = max(3, round(L / spacing))
-        ring_s = np.linspace(0, L, n_rings + 1)
+        nominal *= 1 + 0.25 * np.mean(np.sin(freq[:, None] * grid + phase[:, None]), axis=0)
+    density = np.maximum(nominal, _section_curvature(section, grid, spacing) / 0.5)
+    arc = np.r_[0, np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(grid))]
+    n_rings = max(3, round(arc[-1]))
+    ring_s = np.interp(np.linspace(0, arc[-1], n_rings + 1), arc, grid)
     ring_r = section.at(ring_s)[:, 0]
     gaps = np.diff(ring_s)
     local = np.r_[gaps[0], np.minimum(gaps[1:], gaps[:-1]), gaps[-1]]
 
+    # Vertices along a ring follow the nominal spacing: where rings crowd
+    # around a sharp turn the triangles stretch along it, as after decimation.
+    along = 1.0 / np.interp(ring_s, grid, nominal)
     if irregular:
-        counts = np.maximum(3, np.round(2 * np.pi * ring_r / local)).astype(int)
+        counts = np.maximum(3, np.round(2 * np.pi * ring_r / along)).astype(int)
     else:
         counts = np.full(len(ring_s), max(3, round(2 * np.pi * ring_r.mean() / spacing)))
     counts[[0, -1]] = 1  # the two poles on the axis
@@ -284,6 +288,17 @@ def _revolve_section(section, spacing, irregular, rng):
         s_jitter[bad] = 0.0
         th_jitter[bad] = 0.0
     return V, F, s, theta
+
+
+def _section_curvature(section, s, spacing):
+    """|curvature| of the section at arc lengths `s`, smoothed over about `spacing`."""
+    d = np.diff(section.rz, axis=0)
+    turn = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    mid = 0.5 * (section.s[1:] + section.s[:-1])
+    kappa = np.abs(np.gradient(turn, mid))
+    step = float(np.median(np.diff(mid)))
+    kappa = ndimage.gaussian_filter1d(kappa, max(1.0, 0.5 * spacing / step), mode="nearest")
+    return np.interp(s, mid, kappa)
 
 
 def _folded_faces(V, F, normal_rz, theta, min_cos=0.3):
@@ -345,8 +360,13 @@ def _add_bumps(V, s, theta, section, count, wall_thickness, rng):
     return V, mask
 
 
-def _handle_curve(section, s_top, s_bottom, theta, gap, rng):
-    """Centre line (k, 3) of a handle from `s_top` to `s_bottom` in the half-plane `theta`."""
+def _handle_curve(section, s_top, s_bottom, theta, gap, thickness, rng):
+    """Centre line (k, 3) of a handle from `s_top` to `s_bottom` in the half-plane `theta`.
+
+    The curve must clear the wall and bend no tighter than 1.5 times the
+    tube's half `thickness` in its plane (a bend tighter than the thickness
+    folds the tube's inner side).
+    """
     p_top, n_top = _section_point(section, s_top, theta)
     p_bot, n_bot = _section_point(section, s_bottom, theta)
     a, b = p_top + gap * n_top, p_bot + gap * n_bot
@@ -361,7 +381,10 @@ def _handle_curve(section, s_top, s_bottom, theta, gap, rng):
         radius = np.hypot(curve[:, 0], curve[:, 2])
         body_r = np.interp(curve[:, 1], *section.rz[section.label == _WALL_OUT][:, ::-1].T)
         middle = slice(40, -40)
-        if np.all(radius[middle] > body_r[middle] + 2 * gap):
+        d1 = np.gradient(curve, axis=0)
+        d2 = np.gradient(d1, axis=0)
+        bend = np.linalg.norm(np.cross(d1, d2), axis=1) / np.linalg.norm(d1, axis=1) ** 3
+        if np.all(radius[middle] > body_r[middle] + 2 * gap) and bend.max() < 1 / (1.5 * thickness):
             return curve
         reach_top, reach_bot = 1.3 * reach_top, 1.3 * reach_bot
     raise ValueError("could not route a handle clear of the wall")
@@ -378,13 +401,14 @@ def _add_handle(V, F, labels, section, spacing, wall_thickness, irregular, rng, 
     wall = hi - lo
     s_top = lo + wall * rng.uniform(0.72, 0.85)
     s_bottom = lo + wall * rng.uniform(0.30, 0.50)
-    # Handles are thicker than thin walls, and span a few triangles even on
-    # coarse meshes (their footprint must contain vertices).
-    half_width = max(wall_thickness, 0.035, 1.2 * spacing) * rng.uniform(1.0, 1.6)
-    half_depth = half_width * rng.uniform(0.55, 1.0)  # across: strap handles are flat
+    # Handles are thicker than thin walls but stay slender beside thick
+    # ones, and span a few triangles even on coarse meshes (their footprint
+    # must contain vertices).
+    half_width = max(min(wall_thickness, 0.05), 0.035, 1.2 * spacing) * rng.uniform(1.0, 1.6)
+    half_depth = half_width * rng.uniform(0.7, 1.0)  # across: strap handles are flatter
     # (half_width runs along the circumference)
     gap = 1.5 * spacing
-    curve = _handle_curve(section, s_top, s_bottom, theta_h, gap, rng)
+    curve = _handle_curve(section, s_top, s_bottom, theta_h, gap, half_depth, rng)
 
     seg = np.linalg.norm(np.diff(curve, axis=0), axis=1)
     arc = np.r_[0, np.cumsum(seg)]
@@ -397,7 +421,7 @@ def _add_handle(V, F, labels, section, spacing, wall_thickness, irregular, rng, 
     across = np.cross(tangent, side)
     perimeter = np.pi * (3 * (half_width + half_depth)
                          - np.sqrt((3 * half_width + half_depth) * (half_width + 3 * half_depth)))
-    n_around = max(6, round(perimeter / spacing))
+    n_around = max(12, round(perimeter / spacing))
 
     base = len(V)
     tube_pts, rings_idx, rings_ang = [], [], []
