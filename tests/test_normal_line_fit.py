@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from core.normal_line_fit import (
+    NormalLines,
     fit_normal_lines,
     normal_line_axis,
     normal_line_axis_mesh,
@@ -102,3 +103,28 @@ def test_pca_axis_on_clean_pots_and_its_weakness():
         assert axis.offset_to(pot.axis, pot.V.mean(axis=0)) < 0.005 * diagonal(pot.V)
     half = random_pose(cut_pot(make_pot("vase", rng=2, n_vertices=4000), 0.4, rng=0), rng=3)
     assert pca_axis(half.V, half.F).angle_to(half.axis) > 2  # why it is only a baseline
+
+
+def test_smoothing_normals_tames_scan_noise():
+    # A noisy piece of a shallow bowl is nearly a spherical cap: raw vertex
+    # normals tilted by noise leave the axis barely determined.
+    pot = random_pose(cut_pot(make_pot("bowl", rng=1, n_vertices=6000), 0.3, rng=1), rng=1,
+                      noise=0.2)
+    raw = normal_line_axis_mesh(pot.V, pot.F, rng=0, smoothing=0).angle_to(pot.axis)
+    smooth = normal_line_axis_mesh(pot.V, pot.F, rng=0, smoothing=2).angle_to(pot.axis)
+    assert smooth < 3.0
+    assert smooth < 0.3 * raw
+
+
+def test_prepared_lines_fit_many_supports():
+    pot = random_pose(make_pot("bottle", rng=7, n_vertices=5000, handles=2), rng=3)
+    N, area = vertex_normals_and_areas(pot.V, pot.F, smoothing=2)
+    lines = NormalLines(pot.V, N)
+    whole = lines.fit(area, rng=0)
+    again = fit_normal_lines(pot.V, N, area, rng=0)
+    np.testing.assert_allclose(whole.axis.direction, again.axis.direction, atol=1e-12)
+    body = lines.fit(area * ~pot.handle, rng=0, hypotheses=0)
+    assert body.axis.angle_to(pot.axis) < 0.1
+    assert np.all(body.weights[pot.handle] == 0)  # no weight where the prior has none
+    with pytest.raises(ValueError, match="weights"):
+        lines.fit(np.ones(3))

@@ -1,11 +1,17 @@
+import json
+from pathlib import Path
+
 import igl
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 from core.axis import Axis, frame_from_axis
+from core.meshio import read_mesh
+from core.normal_line_fit import normal_line_axis_mesh
 from core.synthetic import (
     KINDS,
+    Pot,
     add_noise,
     break_pot,
     cut_pot,
@@ -191,6 +197,7 @@ def test_revolved_grid_ring_index_gives_symmetric_sets():
     assert validate_mesh(V, F).notes == []
     assert igl.is_edge_manifold(F)[0]
     assert len(igl.boundary_facets(F)[0]) == 0  # both ends on the axis: closed
+    assert signed_volume(V, F) > 0  # the profile runs upward: normals point outward
     for i, (x, y) in enumerate(profile):
         members = V[ring == i]
         np.testing.assert_allclose(np.hypot(members[:, 0], members[:, 2]), x, atol=1e-12)
@@ -200,6 +207,32 @@ def test_revolved_grid_ring_index_gives_symmetric_sets():
     assert len(igl.boundary_loop_all(open_F)) == 2
 
 
+def test_ground_truth_survives_cuts_through_source():
+    profile = np.column_stack([0.3 + 0.1 * np.sin(np.linspace(0, 3, 60)), np.linspace(0, 1, 60)])
+    V, F, ring = revolved_grid(profile, 96)
+    pot = Pot(V, F, Axis([0.0, 1.0, 0.0], [0.0, 0.0, 0.0]), np.zeros(len(V), dtype=bool))
+    part = random_pose(cut_pot(pot, 0.25, rng=3), rng=4)
+    kept_ring = ring[part.source]
+    radius, height = axis_coordinates(part.V, part.axis)
+    scale = np.median(radius / profile[kept_ring, 0])
+    np.testing.assert_allclose(radius, scale * profile[kept_ring, 0], rtol=1e-9)
+    # Heights agree up to the pose's sign and offset.
+    h = profile[kept_ring, 1]
+    fit = np.polyfit(h, height, 1)
+    np.testing.assert_allclose(np.polyval(fit, h), height, atol=1e-9 * scale)
+    assert abs(abs(fit[0]) - scale) < 1e-9 * scale
+
+
+def test_imperfect_pot_keeps_its_axis():
+    pot = random_pose(make_pot("jar", rng=2, n_vertices=5000, imperfection=0.02), rng=2)
+    radius, _ = axis_coordinates(pot.V, pot.axis)
+    exact = random_pose(make_pot("jar", rng=2, n_vertices=5000), rng=2)
+    r0, _ = axis_coordinates(exact.V, exact.axis)
+    # Noticeably out of round, yet no other axis fits it better.
+    assert np.abs(radius / r0.clip(1e-9) - 1)[r0 > 0.1 * r0.max()].max() > 0.02
+    assert normal_line_axis_mesh(pot.V, pot.F, rng=0).angle_to(pot.axis) < 0.3
+
+
 def test_bad_arguments_are_rejected():
     with pytest.raises(ValueError, match="kind"):
         make_pot("amphora")
@@ -207,3 +240,15 @@ def test_bad_arguments_are_rejected():
         cut_pot(make_pot("jar", rng=0, n_vertices=1000), keep=1.5)
     with pytest.raises(ValueError):
         revolved_grid(np.array([[1.0, 0.0], [-1.0, 1.0]]), 8)
+
+
+def test_bundled_sample_matches_its_truth():
+    root = Path(__file__).resolve().parents[1] / "samples"
+    V, F = read_mesh(root / "broken_jar.ply")
+    truth = json.loads((root / "broken_jar.truth.json").read_text())
+    assert (len(V), len(F)) == (truth["vertices"], truth["faces"])
+    assert 15000 <= len(V) <= 20000
+    assert 0.5 <= truth["remaining_area_fraction"] <= 0.6
+    assert validate_mesh(V, F).notes == []
+    axis = Axis.from_dict(truth["axis"])
+    assert normal_line_axis_mesh(V, F, rng=0).angle_to(axis) < 0.5
