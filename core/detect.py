@@ -85,11 +85,14 @@ METHODS = {"default": DEFAULT_PARAMETERS, "paper": PAPER_PARAMETERS}
 # Below this median distance of the normal lines from one common point (a
 # fraction of the diagonal) the surface is a sphere and its axis arbitrary.
 SPHERE_SPREAD = 0.01
+# An axis farther than this many diagonals from the object's centre is a
+# sign of a nearly flat surface, whose curvature cannot place the axis.
+MAX_AXIS_DISTANCE = 2.0
 # Share of the surface that must constrain the axis (not flat across it).
 MIN_INFORMATIVE_AREA = 0.15
 # Meridian consistency mapped linearly to confidence 0 and 1: intact and
 # broken pots score 0.9 and more, boxes, slabs and random blobs below 0.45.
-CONSISTENCY_AT_ZERO = 0.45
+CONSISTENCY_AT_ZERO = 0.55
 CONSISTENCY_AT_ONE = 0.85
 
 
@@ -290,6 +293,10 @@ class AxisDetector:
             confidence = 0.0
             reason = ("the surface is close to a sphere: every axis through its centre fits "
                       "as well, so none can be singled out")
+        elif axis.distance_to_points(self.bbox_centre[None])[0] > MAX_AXIS_DISTANCE * diag:
+            confidence = 0.0
+            reason = ("the best axis passes far outside the object: the surface is too flat "
+                      "to place an axis")
         elif fit.informative < MIN_INFORMATIVE_AREA:
             confidence = 0.0
             reason = ("the surface is almost flat across the candidate axis, so the axis "

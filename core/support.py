@@ -111,7 +111,9 @@ class SymmetricSupport:
         r = np.hypot(local[:, 0], local[:, 2])
         n = len(self.V)
         cell = self.lam / 2
-        ri = np.floor(r / cell).astype(np.int64)
+        # Radii from the smallest one: an axis far from a small sherd keeps the grid small.
+        r0 = r.min()
+        ri = np.floor((r - r0) / cell).astype(np.int64)
         hi = np.floor((h - h.min()) / cell).astype(np.int64)
         shape = (ri.max() + 1, hi.max() + 1)
         disc = _disc(2)
@@ -126,7 +128,7 @@ class SymmetricSupport:
             occupied = np.zeros((*shape, ANGULAR_BINS), dtype=bool)
             occupied[ri, hi, ti] = True
             occupied = ndi.maximum_filter(occupied, footprint=disc[:, :, None], mode="constant")
-            occupied = _close_angular_gaps(occupied, cell, self.edge)
+            occupied = _close_angular_gaps(occupied, r0, cell, self.edge)
             grid = occupied.mean(axis=2)
             raw = grid[ri[:n], hi[:n]]
         w = self.weights
@@ -157,14 +159,14 @@ def _disc(radius):
     return (i[:, None] ** 2 + i[None, :] ** 2) <= radius * radius + radius
 
 
-def _close_angular_gaps(occupied, cell, edge):
+def _close_angular_gaps(occupied, r0, cell, edge):
     """Fill angular gaps narrower than the sample spacing, per radius row.
 
     Near the axis an angular bin is shorter than the distance between
     samples, so an intact ring would look patchy without this.
     """
     n_r = occupied.shape[0]
-    radius = (np.arange(n_r) + 0.5) * cell
+    radius = r0 + (np.arange(n_r) + 0.5) * cell
     arc = radius * 2 * np.pi / ANGULAR_BINS
     width = np.minimum(np.ceil(edge / np.maximum(arc, 1e-300)).astype(int), ANGULAR_BINS)
     out = occupied.copy()
