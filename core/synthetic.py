@@ -63,6 +63,10 @@ class Pot:
         symmetric body.
     name : str
         What was made and done to it, e.g. ``"jar, handles=1, cut 0.50"``.
+    source : (n,) int
+        Index of each vertex in the intact mesh it was cut from (by default
+        `arange(n)`): carries per-vertex ground truth, such as the ring index
+        of `revolved_grid`, through `cut_pot` and `break_pot`.
     """
 
     V: np.ndarray
@@ -70,6 +74,11 @@ class Pot:
     axis: Axis
     handle: np.ndarray
     name: str = "pot"
+    source: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.source is None:
+            self.source = np.arange(len(self.V))
 
 
 @dataclass
@@ -220,25 +229,29 @@ def _revolve_section(section, spacing, irregular, rng):
     Returns V (n, 3), F (m, 3), s (n,) arc length and theta (n,) angle of each vertex.
     """
     L = section.length
+    # Rings per unit arc length: the nominal spacing, varied smoothly along
+    # the section when irregular (scans are denser in places, by up to about
+    # +-25 %), and refined where the section turns sharply (the rim, the
+    # foot) so that no two rings are more than ~30 degrees apart there.
+    grid = np.linspace(0, L, 4000)
+    nominal = np.ones_like(grid) / spacing
     if irregular:
-        # Ring spacing varies smoothly along the section (scans are denser
-        # in places) by up to about +-25 %.
-        grid = np.linspace(0, L, 200)
         phase = rng.uniform(0, 2 * np.pi, 3)
         freq = rng.uniform(1, 4, 3) * 2 * np.pi / L
-        density = 1 + 0.25 * np.mean(np.sin(freq[:, None] * grid + phase[:, None]), axis=0)
-        arc = np.r_[0, np.cumsum(density[1:] / spacing * np.diff(grid))]
-        n_rings = max(3, round(arc[-1]))
-        ring_s = np.interp(np.linspace(0, arc[-1], n_rings + 1), arc, grid)
-    else:
-        n_rings = max(3, round(L / spacing))
-        ring_s = np.linspace(0, L, n_rings + 1)
+        nominal *= 1 + 0.25 * np.mean(np.sin(freq[:, None] * grid + phase[:, None]), axis=0)
+    density = np.maximum(nominal, _section_curvature(section, grid, spacing) / 0.5)
+    arc = np.r_[0, np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(grid))]
+    n_rings = max(3, round(arc[-1]))
+    ring_s = np.interp(np.linspace(0, arc[-1], n_rings + 1), arc, grid)
     ring_r = section.at(ring_s)[:, 0]
     gaps = np.diff(ring_s)
     local = np.r_[gaps[0], np.minimum(gaps[1:], gaps[:-1]), gaps[-1]]
 
+    # Vertices along a ring follow the nominal spacing: where rings crowd
+    # around a sharp turn the triangles stretch along it, as after decimation.
+    along = 1.0 / np.interp(ring_s, grid, nominal)
     if irregular:
-        counts = np.maximum(3, np.round(2 * np.pi * ring_r / local)).astype(int)
+        counts = np.maximum(3, np.round(2 * np.pi * ring_r / along)).astype(int)
     else:
         counts = np.full(len(ring_s), max(3, round(2 * np.pi * ring_r.mean() / spacing)))
     counts[[0, -1]] = 1  # the two poles on the axis
@@ -275,6 +288,17 @@ def _revolve_section(section, spacing, irregular, rng):
         s_jitter[bad] = 0.0
         th_jitter[bad] = 0.0
     return V, F, s, theta
+
+
+def _section_curvature(section, s, spacing):
+    """|curvature| of the section at arc lengths `s`, smoothed over about `spacing`."""
+    d = np.diff(section.rz, axis=0)
+    turn = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    mid = 0.5 * (section.s[1:] + section.s[:-1])
+    kappa = np.abs(np.gradient(turn, mid))
+    step = float(np.median(np.diff(mid)))
+    kappa = ndimage.gaussian_filter1d(kappa, max(1.0, 0.5 * spacing / step), mode="nearest")
+    return np.interp(s, mid, kappa)
 
 
 def _folded_faces(V, F, normal_rz, theta, min_cos=0.3):
@@ -336,8 +360,13 @@ def _add_bumps(V, s, theta, section, count, wall_thickness, rng):
     return V, mask
 
 
-def _handle_curve(section, s_top, s_bottom, theta, gap, rng):
-    """Centre line (k, 3) of a handle from `s_top` to `s_bottom` in the half-plane `theta`."""
+def _handle_curve(section, s_top, s_bottom, theta, gap, thickness, rng):
+    """Centre line (k, 3) of a handle from `s_top` to `s_bottom` in the half-plane `theta`.
+
+    The curve must clear the wall and bend no tighter than 1.5 times the
+    tube's half `thickness` in its plane (a bend tighter than the thickness
+    folds the tube's inner side).
+    """
     p_top, n_top = _section_point(section, s_top, theta)
     p_bot, n_bot = _section_point(section, s_bottom, theta)
     a, b = p_top + gap * n_top, p_bot + gap * n_bot
@@ -352,7 +381,10 @@ def _handle_curve(section, s_top, s_bottom, theta, gap, rng):
         radius = np.hypot(curve[:, 0], curve[:, 2])
         body_r = np.interp(curve[:, 1], *section.rz[section.label == _WALL_OUT][:, ::-1].T)
         middle = slice(40, -40)
-        if np.all(radius[middle] > body_r[middle] + 2 * gap):
+        d1 = np.gradient(curve, axis=0)
+        d2 = np.gradient(d1, axis=0)
+        bend = np.linalg.norm(np.cross(d1, d2), axis=1) / np.linalg.norm(d1, axis=1) ** 3
+        if np.all(radius[middle] > body_r[middle] + 2 * gap) and bend.max() < 1 / (1.5 * thickness):
             return curve
         reach_top, reach_bot = 1.3 * reach_top, 1.3 * reach_bot
     raise ValueError("could not route a handle clear of the wall")
@@ -369,10 +401,14 @@ def _add_handle(V, F, labels, section, spacing, wall_thickness, irregular, rng, 
     wall = hi - lo
     s_top = lo + wall * rng.uniform(0.72, 0.85)
     s_bottom = lo + wall * rng.uniform(0.30, 0.50)
-    half_width = wall_thickness * rng.uniform(1.0, 1.6)  # along the circumference
-    half_depth = half_width * rng.uniform(0.55, 1.0)  # across: strap handles are flat
+    # Handles are thicker than thin walls but stay slender beside thick
+    # ones, and span a few triangles even on coarse meshes (their footprint
+    # must contain vertices).
+    half_width = max(min(wall_thickness, 0.05), 0.035, 1.2 * spacing) * rng.uniform(1.0, 1.6)
+    half_depth = half_width * rng.uniform(0.7, 1.0)  # across: strap handles are flatter
+    # (half_width runs along the circumference)
     gap = 1.5 * spacing
-    curve = _handle_curve(section, s_top, s_bottom, theta_h, gap, rng)
+    curve = _handle_curve(section, s_top, s_bottom, theta_h, gap, half_depth, rng)
 
     seg = np.linalg.norm(np.diff(curve, axis=0), axis=1)
     arc = np.r_[0, np.cumsum(seg)]
@@ -385,7 +421,7 @@ def _add_handle(V, F, labels, section, spacing, wall_thickness, irregular, rng, 
     across = np.cross(tangent, side)
     perimeter = np.pi * (3 * (half_width + half_depth)
                          - np.sqrt((3 * half_width + half_depth) * (half_width + 3 * half_depth)))
-    n_around = max(6, round(perimeter / spacing))
+    n_around = max(12, round(perimeter / spacing))
 
     base = len(V)
     tube_pts, rings_idx, rings_ang = [], [], []
@@ -513,9 +549,12 @@ def make_pot(kind="vase", *, rng=None, n_vertices=20000, wall_thickness=0.04, ha
                 V, F, labels = _add_handle(V, F, labels, section, spacing, wall_thickness,
                                            irregular, rng, theta_h)
                 break
-            except ValueError:
+            except ValueError as err:
                 if attempt == 4:
-                    raise
+                    raise ValueError(
+                        f"could not attach handle {i + 1} of {handles} ({err}); the mesh is "
+                        f"too coarse for it: use more than {n_vertices} vertices"
+                    ) from err
     mask = np.r_[mask, labels[len(mask):] < 0]
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
@@ -560,7 +599,7 @@ def add_noise(pot, amount, rng=None):
     sigma = amount * igl.avg_edge_length(pot.V, pot.F)
     V = pot.V + rng.normal(0.0, sigma, len(pot.V))[:, None] * N
     return Pot(V=V, F=pot.F.copy(), axis=pot.axis, handle=pot.handle.copy(),
-               name=f"{pot.name}, noise {amount:g}")
+               name=f"{pot.name}, noise {amount:g}", source=pot.source.copy())
 
 
 def _face_areas(V, F):
@@ -584,7 +623,7 @@ def _keep_faces(pot, keep, name, min_part=0.01):
     used[F.ravel()] = True
     new_index = np.cumsum(used) - 1
     return Pot(V=pot.V[used], F=new_index[F], axis=pot.axis, handle=pot.handle[used],
-               name=f"{pot.name}, {name}")
+               name=f"{pot.name}, {name}", source=pot.source[used])
 
 
 def cut_pot(pot, keep=0.5, rng=None):
@@ -592,8 +631,10 @@ def cut_pot(pot, keep=0.5, rng=None):
 
     The cube (side = bounding-box diagonal, random orientation) is slid along
     a random direction through the pot until the area outside it is `keep`
-    of the whole; the faces inside are removed. As in the paper's partial
-    objects, what remains is one piece with a straight-edged cut.
+    of the whole; the faces inside are removed, as for the paper's partial
+    objects (which kept a fraction of the volume; here it is the area).
+    Separate parts with less than 1 % of the remaining area (crumbs, such
+    as a sliver of handle) are dropped with their vertices.
 
     Parameters
     ----------
@@ -641,7 +682,9 @@ def break_pot(pot, fragments=1, size=0.2, rng=None):
     a sphere of radius `size` times the bounding-box diagonal whose radius is
     perturbed by random low and high frequency waves over the direction, so
     the break line is irregular and noisy. A chunk larger than the wall
-    thickness goes through both walls.
+    thickness goes through both walls. The break edges stay open, as in a
+    scan of the surface (no fracture faces are made). Separate parts with
+    less than 1 % of the remaining area are dropped.
 
     Parameters
     ----------
@@ -708,7 +751,7 @@ def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0, noise=0.0):
     A[:3, 3] = rng.normal(0.0, shift * k * diag, 3)
     V = pot.V @ A[:3, :3].T + A[:3, 3]
     posed = Pot(V=V, F=pot.F.copy(), axis=pot.axis.transformed(A), handle=pot.handle.copy(),
-                name=f"{pot.name}, posed")
+                name=f"{pot.name}, posed", source=pot.source.copy())
     return add_noise(posed, noise, rng) if noise > 0 else posed
 
 
@@ -727,10 +770,21 @@ def revolved_grid(profile_xy, n_theta):
     -------
     V : (n, 3) float
     F : (k, 3) int
-        Consistently oriented triangles (two per grid quad, a fan at poles).
+        Consistently oriented triangles (two per grid quad, a fan at poles);
+        normals point to the right of the profile's direction of travel in
+        the (x, y) half-plane, i.e. outward for a profile running upward.
     ring_index : (n,) int
         Profile-sample index of each vertex: all vertices with the same
         ring index are mutual axial-symmetry correspondences.
+
+    Examples
+    --------
+    Partial versions keep the ground truth through `Pot.source`:
+
+    >>> V, F, ring = revolved_grid(profile, 128)
+    >>> pot = Pot(V, F, Axis([0, 1, 0], [0, 0, 0]), np.zeros(len(V), bool))
+    >>> half = cut_pot(pot, 0.5, rng=0)
+    >>> half_ring = ring[half.source]
     """
     P = np.asarray(profile_xy, dtype=float)
     if P.ndim != 2 or P.shape[1] != 2 or len(P) < 2:

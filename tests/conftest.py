@@ -51,3 +51,61 @@ def diagonal(V):
 @pytest.fixture(scope="session")
 def half_pot():
     return broken_pot(0.5, seed=11)
+
+
+def icosphere(subdivisions=4, radius=1.0):
+    """Icosahedron subdivided `subdivisions` times, projected to a sphere."""
+    return sphere_mesh(subdivisions, radius)
+
+
+def revolved(profile, n_theta):
+    """Profile (m, 2) of (radius, height) revolved about +Y on a regular grid.
+
+    Returns V (m * n_theta, 3), F, ring (m * n_theta,) profile index per vertex.
+    """
+    m = len(profile)
+    theta = np.arange(n_theta) * 2 * np.pi / n_theta
+    r, y = profile[:, 0], profile[:, 1]
+    V = np.stack(
+        [np.outer(r, np.cos(theta)), np.repeat(y[:, None], n_theta, 1), np.outer(r, np.sin(theta))],
+        axis=-1,
+    ).reshape(-1, 3)
+    i, j = np.arange(m - 1)[:, None], np.arange(n_theta)[None, :]
+    a, b = i * n_theta + j, i * n_theta + (j + 1) % n_theta
+    c, d = a + n_theta, b + n_theta
+    F = np.concatenate(
+        [np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)]
+    )
+    return V, F, np.repeat(np.arange(m), n_theta)
+
+
+def vase_profile(m):
+    y = np.linspace(0.0, 1.0, m)
+    return np.column_stack([0.25 + 0.12 * np.sin(2.5 * np.pi * y + 0.6) + 0.08 * y, y])
+
+
+def keep_faces(V, F, keep):
+    """Sub-mesh of the faces where `keep` (m,) is True: V', F', index of each kept vertex."""
+    F = F[keep]
+    used = np.unique(F)
+    new_index = np.full(len(V), -1)
+    new_index[used] = np.arange(len(used))
+    return V[used], new_index[F], used
+
+
+def random_rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+@pytest.fixture(scope="session")
+def vase():
+    """A revolved vase grid of 3600 vertices (40 rings of 90), near-square cells."""
+    return revolved(vase_profile(40), 90)
+
+
+@pytest.fixture(scope="session")
+def sphere():
+    """Icosphere of radius 2 with 2562 vertices."""
+    return icosphere(4, radius=2.0)
