@@ -149,9 +149,10 @@ class ProxyMesh:
     Decimation is quadric edge collapse by fast-simplification at a gentle
     aggressiveness when it is installed, else libigl's `igl.decimate`
     (shortest edge first). Measured on a 200k-vertex vase reduced to 5k
-    (benchmarks/results/descriptor_matching.md): fast-simplification 1.0 s
-    with 0.3 % median error of the first 40 eigenvalues, libigl 2.3-4 s with
-    1.1 %; neither folded a face.
+    (benchmarks/results/descriptor_matching.md): fast-simplification is about
+    3.5 times faster than libigl (1.9 s against 6.8 s on the loaded machine,
+    locating the input vertices included) with 0.3 % median error of the
+    first 39 non-zero eigenvalues against 1.1 %; neither folded a face.
 
     Parameters
     ----------
