@@ -39,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import core.laplace as laplace
 from core.descriptors import compute_descriptor
+from core.synthetic import revolved_grid
 
 RESULTS = Path(__file__).resolve().parent / "results" / "descriptor_matching.md"
 KEEP = (1.0, 0.75, 0.5, 0.25)
@@ -68,30 +69,6 @@ def vase_profile(m):
     y = np.linspace(0.0, 1.0, m)
     r = 0.25 + 0.12 * np.sin(2.5 * np.pi * y + 0.6) + 0.08 * y + 0.03 * np.cos(9 * y)
     return np.column_stack([r, y])
-
-
-def revolved_grid(profile, n_theta):
-    """Regular grid of a profile revolved around +Y: V (n, 3), F (m, 3), ring_index (n,)."""
-    try:
-        from core.synthetic import revolved_grid as shared
-    except ImportError:
-        shared = None
-    if shared is not None:
-        return shared(profile, n_theta)
-    m = len(profile)
-    theta = np.arange(n_theta) * 2 * np.pi / n_theta
-    r, y = profile[:, 0], profile[:, 1]
-    V = np.stack(
-        [np.outer(r, np.cos(theta)), np.repeat(y[:, None], n_theta, 1), np.outer(r, np.sin(theta))],
-        axis=-1,
-    ).reshape(-1, 3)
-    i, j = np.arange(m - 1)[:, None], np.arange(n_theta)[None, :]
-    a, b = i * n_theta + j, i * n_theta + (j + 1) % n_theta
-    c, d = a + n_theta, b + n_theta
-    F = np.concatenate(
-        [np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)]
-    )
-    return V, F, np.repeat(np.arange(m), n_theta)
 
 
 def vase(n_vertices):
