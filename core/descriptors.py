@@ -25,15 +25,15 @@ The default
 `DEFAULT_DESCRIPTOR` is ``"curvature"``, chosen from the paper's matching
 study as reproduced by ``benchmarks/descriptor_matching.py`` (results in
 ``benchmarks/results/descriptor_matching.md``). On a revolved vase cut to
-75 / 50 / 25 % of its surface it retrieves O_2eps = 0.93 / 0.91 / 0.86 of
-each point's ring, against 0.30 / 0.70 / 0.77 for the HKS and
-0.45 / 0.71 / 0.78 for the WKS (300 eigenpairs, the paper's setting: the
-global low frequencies change when the object is cut) and 0.87 / 0.83 / 0.76
-for the local heat signature on the full mesh (0.73 / 0.77 / 0.76 on its 5k
+75 / 50 / 25 % of its surface it retrieves O_2eps = 0.93 / 0.92 / 0.89 of
+each point's ring, against 0.30 / 0.69 / 0.74 for the HKS and
+0.45 / 0.71 / 0.73 for the WKS (300 eigenpairs, the paper's setting: the
+global low frequencies change when the object is cut) and 0.87 / 0.83 / 0.79
+for the local heat signature on the full mesh (0.71 / 0.71 / 0.79 on its 5k
 proxy, whose irregular triangulation it feels). It needs no
-eigen-decomposition: about 0.2-0.5 s at 50k vertices, against 0.5-1 s for
-the IKS on a proxy and two minutes for the HKS with 300 eigenpairs on the
-same loaded machine. Its weakness is noise: with vertices moved along their
+eigen-decomposition: about 0.3 s at 50k vertices and 1.6 s at 200k, against
+0.7 s for the IKS on a proxy and 1.5 minutes for the HKS with 300 eigenpairs
+on the same (shared, loaded) machine. Its weakness is noise: with vertices moved along their
 normals by 0.3 edge lengths every local descriptor loses the exact ring
 (O_2eps about 0.3, O_5eps about 0.8); the HKS keeps the complete object
 (0.88) but still collapses on the cut ones (0.24 at 75 %).

@@ -150,9 +150,9 @@ class ProxyMesh:
     aggressiveness when it is installed, else libigl's `igl.decimate`
     (shortest edge first). Measured on a 200k-vertex vase reduced to 5k
     (benchmarks/results/descriptor_matching.md): fast-simplification is about
-    3.5 times faster than libigl (1.9 s against 6.8 s on the loaded machine,
-    locating the input vertices included) with 0.3 % median error of the
-    first 39 non-zero eigenvalues against 1.1 %; neither folded a face.
+    3.5 times faster than libigl (0.6 s against 2.2 s, locating the input
+    vertices included) with 0.3 % median error of the first 39 non-zero
+    eigenvalues against 1.1 %; neither folded a face.
 
     Parameters
     ----------
