@@ -16,15 +16,11 @@ interpolation on the closest proxy triangle.
 
 from __future__ import annotations
 
+import fast_simplification
 import igl
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-
-try:
-    import fast_simplification
-except ImportError:  # optional: libigl's decimation is the slower fallback
-    fast_simplification = None
 
 # fast-simplification's gentlest schedule: its default (7) leaves eigenvalue
 # errors of several per cent on large reductions, 3 about 0.3 %.
@@ -147,8 +143,8 @@ class ProxyMesh:
     """A decimated copy of a mesh and the map that carries functions back to it.
 
     Decimation is quadric edge collapse by fast-simplification at a gentle
-    aggressiveness when it is installed, else libigl's `igl.decimate`
-    (shortest edge first). Measured on a 200k-vertex vase reduced to 5k
+    aggressiveness rather than libigl's `igl.decimate` (shortest edge
+    first). Measured on a 200k-vertex vase reduced to 5k
     (benchmarks/results/descriptor_matching.md): fast-simplification is about
     3.5 times faster than libigl (0.6 s against 2.2 s, locating the input
     vertices included) with 0.3 % median error of the first 39 non-zero
@@ -186,17 +182,9 @@ class ProxyMesh:
         # Faces ~ 2 x vertices on a closed surface; scale by the input's ratio
         # so open scans get about the requested vertex count too.
         faces = max(4, round(target_vertices * len(F) / len(V)))
-        if fast_simplification is not None:
-            U, G = fast_simplification.simplify(
-                V,
-                F.astype(np.int32),
-                target_count=faces,
-                agg=SIMPLIFICATION_AGGRESSIVENESS,
-            )
-        else:
-            U, G, _, _ = igl.decimate(
-                np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), faces
-            )
+        U, G = fast_simplification.simplify(
+            V, F.astype(np.int32), target_count=faces, agg=SIMPLIFICATION_AGGRESSIVENESS
+        )
         G = np.asarray(G, dtype=np.int64)
         # Keep only referenced vertices: an isolated one would have no area.
         used, G = np.unique(G, return_inverse=True)

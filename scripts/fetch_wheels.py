@@ -1,6 +1,6 @@
 """Download the wheels bundled in the Blender extension and list them in the manifest.
 
-scipy and libigl are fetched for Python 3.11 (the Python of Blender 4.2-4.5)
+scipy, libigl and fast-simplification are fetched for Python 3.11 (the Python of Blender 4.2-4.5)
 on every platform the extension supports. numpy is never bundled: Blender
 ships its own. The wheels are build outputs kept out of git; the manifest's
 `wheels` list is committed, so this script checks (or, with --write-manifest,
@@ -24,7 +24,7 @@ WHEELS = ROOT / "wheels"
 MANIFEST = ROOT / "blender_manifest.toml"
 
 # Pinned: the same versions as requirements.txt, so the wheel list is stable.
-PACKAGES = ["scipy==1.17.1", "libigl==2.6.3"]
+PACKAGES = ["scipy==1.17.1", "libigl==2.6.3", "fast-simplification==0.2.0"]
 PYTHON = "3.11"
 
 # Blender platform -> pip platform tags (the first wheel pip finds wins).
@@ -85,12 +85,10 @@ def fetched_wheels(dest=WHEELS):
 def missing_platforms(names):
     """(platform, package) pairs with no wheel among `names`."""
     have = {(wheel_platform(n), wheel_package(n)) for n in names}
-    return [
-        (platform, req.split("==")[0])
-        for platform in PLATFORMS
-        for req in PACKAGES
-        if (platform, req.split("==")[0]) not in have
-    ]
+    # Wheel file names spell "fast-simplification" as "fast_simplification".
+    wanted = [req.split("==")[0].replace("-", "_") for req in PACKAGES]
+    return [(platform, name) for platform in PLATFORMS for name in wanted
+            if (platform, name) not in have]
 
 
 def manifest_wheels(text):

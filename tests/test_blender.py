@@ -48,7 +48,7 @@ def test_zip_holds_its_platforms_wheels_and_no_development_files(built_zips, suf
     names = zipfile.ZipFile(built_zips[suffix]).namelist()
     wheels = [Path(n).name for n in names if n.startswith("wheels/")]
     packages = sorted(fetch_wheels.wheel_package(w) for w in wheels)
-    assert packages == ["libigl", "scipy"]
+    assert packages == ["fast_simplification", "libigl", "scipy"]
     assert {fetch_wheels.wheel_platform(w) for w in wheels} == {ZIP_PLATFORMS[suffix]}
     for required in ("blender_manifest.toml", "__init__.py", "axisym_addon/operators.py",
                      "core/detect.py", "core/support.py"):

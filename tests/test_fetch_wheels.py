@@ -28,7 +28,9 @@ def test_missing_platforms_names_each_gap():
     missing = fetch_wheels.missing_platforms(names)
     assert ("windows-x64", "scipy") not in missing
     assert ("linux-x64", "scipy") in missing and ("macos-arm64", "libigl") in missing
-    assert len(missing) == 6
+    assert ("windows-x64", "fast_simplification") in missing
+    # 4 platforms x 3 packages, less the two windows wheels present.
+    assert len(missing) == 10
 
 
 def test_with_wheels_rewrites_only_the_wheel_list():
@@ -47,7 +49,8 @@ def test_committed_manifest_lists_the_pinned_wheels_for_every_platform():
     names = [Path(w).name for w in manifest["wheels"]]
     assert fetch_wheels.missing_platforms(names) == []
     assert len(names) == len(fetch_wheels.PLATFORMS) * len(fetch_wheels.PACKAGES)
-    pins = dict(req.split("==") for req in fetch_wheels.PACKAGES)
+    pins = {name.replace("-", "_"): version
+            for name, version in (req.split("==") for req in fetch_wheels.PACKAGES)}
     for name in names:
         package, version = name.split("-")[:2]
         assert pins[package] == version and "cp311" in name
