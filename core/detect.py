@@ -90,9 +90,10 @@ SPHERE_SPREAD = 0.01
 MAX_AXIS_DISTANCE = 2.0
 # Share of the surface that must constrain the axis (not flat across it).
 MIN_INFORMATIVE_AREA = 0.15
-# Meridian consistency mapped linearly to confidence 0 and 1: intact and
-# broken pots score 0.9 and more, boxes, slabs and random blobs below 0.45.
-CONSISTENCY_AT_ZERO = 0.55
+# Meridian consistency mapped linearly to confidence 0 and 1: clean broken
+# pots score 0.9 and more, noisy, slightly oval quarter pots down to about
+# 0.7; boxes and random blobs below 0.57.
+CONSISTENCY_AT_ZERO = 0.5
 CONSISTENCY_AT_ONE = 0.85
 
 
