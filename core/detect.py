@@ -91,9 +91,9 @@ MAX_AXIS_DISTANCE = 2.0
 # Share of the surface that must constrain the axis (not flat across it).
 MIN_INFORMATIVE_AREA = 0.15
 # Meridian consistency mapped linearly to confidence 0 and 1: clean broken
-# pots score 0.9 and more, noisy, slightly oval quarter pots down to about
-# 0.7; boxes and random blobs below 0.57.
-CONSISTENCY_AT_ZERO = 0.5
+# pots score 0.9 and more; boxes and random blobs below 0.57, and so does a
+# wrong axis on a noisy, slightly oval quarter pot (about 0.69: refused).
+CONSISTENCY_AT_ZERO = 0.55
 CONSISTENCY_AT_ONE = 0.85
 
 
