@@ -1,10 +1,9 @@
 """Command line: `python -m core detect MESH ...` and `python -m core repair MESH ...`.
 
-A stable contract for batch runs. Exit status 0 when the analysis ran (for
-`detect`: an axis found, or reliably not found; for `repair`: the outputs
-were written), 2 with a one-line message on stderr for unreadable or invalid
-input, and for `repair` 3 when no axis was found, so nothing was repaired and
-no file was written.
+A stable contract for batch runs. Exit status 0 when the analysis ran: an
+axis found, or reliably not found (then `repair` writes no file and says so
+on stderr); 2 with a one-line message on stderr for unreadable or invalid
+input.
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ from .repair import MODES
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
-EXIT_NO_AXIS = 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,7 +39,7 @@ def build_parser():
     detect.add_argument("--support-npy", type=Path, help="write the per-vertex support (.npy)")
     detect.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     detect.add_argument("--paper", action="store_true",
-                        help="the paper's method and parameters (slow: 300 eigenpairs)")
+                        help="the paper's pipeline and parameters (IKS on the full mesh; slower)")
     detect.add_argument("--descriptor", help="surface function: hks, wks, iks or curvature")
     detect.add_argument("--quiet", action="store_true", help="no progress on stderr")
     detect.set_defaults(run=run_detect)
@@ -51,8 +49,8 @@ def build_parser():
         description="Complete a damaged vessel around its axis. The axis comes from --axis-json "
                     "(as written by 'detect'; its support is recomputed for that axis unless "
                     "--support-npy gives one) or, without it, from a detection run first. "
-                    "Exit status: 0 outputs written, 2 bad input (one line on stderr), "
-                    "3 no axis found (nothing repaired, no file written).")
+                    "Exit status: 0 it ran (with no axis found, nothing is repaired and no "
+                    "file written), 2 bad input (one line on stderr).")
     repair.add_argument("mesh", type=Path, help="OBJ, PLY, OFF or STL file")
     repair.add_argument("--out", type=Path, required=True,
                         help="the repaired mesh (original with fill, or revolved solid beside "
@@ -183,7 +181,7 @@ def run_repair(args):
         progress = sub_progress(progress, 0.3, 1.0)
     if axis is None:
         print(f"no axis: {reason}; nothing repaired, no file written", file=sys.stderr)
-        return EXIT_NO_AXIS
+        return EXIT_OK
 
     result = repair(V, F, axis, mask, mode=args.mode, want_piece=args.piece_out is not None,
                     want_profile=args.profile_svg is not None, rng=args.seed,

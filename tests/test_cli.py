@@ -135,14 +135,14 @@ def test_repair_from_detect_json_and_support(broken_file, tmp_path):
     assert ring.sum() >= 24 and np.ptp(radius[ring]) < 1e-4 * np.ptp(height)
 
 
-def test_repair_without_an_axis_exits_3_and_writes_nothing(broken_file, tmp_path):
+def test_repair_without_an_axis_exits_0_and_writes_nothing(broken_file, tmp_path):
     mesh, _ = broken_file
     none = tmp_path / "none.json"
     none.write_text(json.dumps({"axis": None, "reason": "no consistent circles"}))
     out = tmp_path / "repaired.ply"
     proc = run("repair", mesh, "--out", out, "--axis-json", none, "--fill-out",
                tmp_path / "fill.ply")
-    assert proc.returncode == 3
+    assert proc.returncode == 0
     assert "no axis" in proc.stderr and "no consistent circles" in proc.stderr
     assert list(tmp_path.iterdir()) == [none]
 
