@@ -188,6 +188,30 @@ class WorkerOperator:
     `_show_result` (interactive display after success).
     """
 
+    def _job_outcome(self, task, verb, nothing_done):
+        """The finished worker's (object, result), or None after reporting why not.
+
+        `task` names the work in messages ("Repair"), `verb` what was attempted
+        on the object ("repair"), `nothing_done` what a cancel leaves.
+        """
+        try:
+            result = self._job.outcome()
+        except Cancelled:
+            self.report({"INFO"}, f"{task} cancelled: {nothing_done}")
+            return None
+        except ValueError as err:
+            self.report({"ERROR"}, f"Cannot {verb} '{self._object_name}': {err}")
+            return None
+        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
+            traceback.print_exception(err)
+            self.report({"ERROR"}, f"{task} failed unexpectedly: {err!r}")
+            return None
+        obj = bpy.data.objects.get(self._object_name)
+        if obj is None or obj.type != "MESH":
+            self.report({"ERROR"}, f"'{self._object_name}' was removed during the {task.lower()}")
+            return None
+        return obj, result
+
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
@@ -371,22 +395,10 @@ class AXISYM_OT_detect_axis(WorkerOperator, bpy.types.Operator):
 
     def _collect_job(self, context):
         """On the main thread, after the worker ended: write its result or report why not."""
-        try:
-            result = self._job.outcome()
-        except Cancelled:
-            self.report({"INFO"}, "Axis detection cancelled: nothing was changed")
+        outcome = self._job_outcome("Axis detection", "analyse", "nothing was changed")
+        if outcome is None:
             return {"CANCELLED"}
-        except ValueError as err:
-            self.report({"ERROR"}, f"Cannot analyse '{self._object_name}': {err}")
-            return {"CANCELLED"}
-        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
-            traceback.print_exception(err)
-            self.report({"ERROR"}, f"Axis detection failed unexpectedly: {err!r}")
-            return {"CANCELLED"}
-        obj = bpy.data.objects.get(self._object_name)
-        if obj is None or obj.type != "MESH":
-            self.report({"ERROR"}, f"'{self._object_name}' was removed during the detection")
-            return {"CANCELLED"}
+        obj, result = outcome
         return self._finish(context, obj, self._V, result, time.perf_counter() - self._start)
 
     def _show_result(self, context):
@@ -696,22 +708,10 @@ class AXISYM_OT_repair(WorkerOperator, bpy.types.Operator):
 
     def _collect_job(self, context):
         """On the main thread, after the worker ended: add the results or report why not."""
-        try:
-            result = self._job.outcome()
-        except Cancelled:
-            self.report({"INFO"}, "Repair cancelled: nothing was added")
+        outcome = self._job_outcome("Repair", "repair", "nothing was added")
+        if outcome is None:
             return {"CANCELLED"}
-        except ValueError as err:
-            self.report({"ERROR"}, f"Cannot repair '{self._object_name}': {err}")
-            return {"CANCELLED"}
-        except Exception as err:  # a bug: say so in the UI, keep the traceback in the console
-            traceback.print_exception(err)
-            self.report({"ERROR"}, f"Repair failed unexpectedly: {err!r}")
-            return {"CANCELLED"}
-        obj = bpy.data.objects.get(self._object_name)
-        if obj is None or obj.type != "MESH":
-            self.report({"ERROR"}, f"'{self._object_name}' was removed during the repair")
-            return {"CANCELLED"}
+        obj, result = outcome
         return self._finish(context, obj, result, time.perf_counter() - self._start)
 
     def _finish(self, context, obj, result, seconds):
