@@ -1,14 +1,19 @@
 """AxiSym: find the axis of revolution of damaged pottery scans and repair them.
 
-This file is the Blender extension's entry point. It only hands over to
-`axisym_addon`; outside Blender (tests, the command line) it does nothing, so
-that `core` imports without bpy.
+This file is the Blender extension's entry point. It imports nothing at
+import time, so that tools which import the repository root as a package
+(pytest does) need neither bpy nor a package name; Blender calls
+`register` and `unregister`, which hand over to `axisym_addon`.
 """
 
-try:
-    import bpy
-except ImportError:  # plain Python: core and tests only
-    bpy = None
 
-if bpy is not None:
-    from .axisym_addon import register, unregister  # noqa: F401
+def register():
+    from .axisym_addon import register as register_addon
+
+    register_addon()
+
+
+def unregister():
+    from .axisym_addon import unregister as unregister_addon
+
+    unregister_addon()
