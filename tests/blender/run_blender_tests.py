@@ -449,7 +449,7 @@ def operator_steps(bpy, name="detect_axis", methods=("_prepare", "_core_paramete
             setattr(steps, prop.identifier, prop.default)
     steps.properties = types.SimpleNamespace(is_property_set=lambda name: False)
     steps.report = lambda kind, message: steps.reports.append((set(kind), message))
-    for method in (*methods, "_start_job", "_collect_job", "_finish"):
+    for method in (*methods, "_start_job", "_collect_job", "_job_outcome", "_finish"):
         setattr(steps, method, types.MethodType(getattr(cls, method), steps))
     return steps
 
