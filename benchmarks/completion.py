@@ -25,6 +25,7 @@ import os
 import platform
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -86,12 +87,31 @@ def won_back(e_repair, e_input):
     return (e_repair - e_input) / (1.0 - e_input) if e_input < 1 else float("nan")
 
 
-def run_case(pot, level, seed, support, rotate, n_points):
+def detected_axis(pot, seed):
+    """The axis and support `detect_axis` finds on the broken pot (None, None if none)."""
+    from core.detect import detect_axis
+
+    result = detect_axis(pot.V, pot.F, rng=seed)
+    return result.axis, result.support_mask
+
+
+def run_case(pot, level, seed, support, rotate, n_points, detect=False):
     fragments, size = DAMAGE[level]
     broken = break_pot(pot, fragments=fragments, size=size, rng=seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
-    mask = support(broken)
     row = {"vertices": len(broken.V), "e_input": reference.score(broken.V, broken.F)}
+    if detect:
+        axis, mask = detected_axis(broken, seed)
+        if axis is None:
+            # No axis: nothing is repaired, so the repair scores what the input scores.
+            row.update(e_revolve=row["e_input"], e_solid=float("nan"), e_rotate=row["e_input"],
+                       t_revolve=0.0, t_piece=0.0, t_rotate=0.0, piece_ok=False,
+                       piece_iou=0.0)
+            return row
+        row["axis_error"] = axis.angle_to(broken.axis)
+        broken = replace(broken, axis=axis)
+    else:
+        mask = support(broken)
 
     t0 = time.perf_counter()
     revolved = repair_revolve(broken.V, broken.F, broken.axis, mask, rng=seed)
@@ -160,9 +180,17 @@ def main():
     parser.add_argument("--points", type=int, default=400_000,
                         help="stratified points for the completion measure")
     parser.add_argument("--seeds", type=int, default=1, help="pots per kind and handle group")
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results"
-                        / "completion.md")
+    parser.add_argument("--axis", choices=("true", "detected"), default="true",
+                        help="repair about the true axis and its support, or about the axis "
+                             "and support that detect_axis finds on the broken pot")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="default: benchmarks/results/completion.md, or "
+                             "completion_detected.md with --axis detected")
     args = parser.parse_args()
+    detect = args.axis == "detected"
+    if args.out is None:
+        name = "completion_detected.md" if detect else "completion.md"
+        args.out = ROOT / "benchmarks" / "results" / name
 
     support, support_name = support_function()
     rotate, rotate_note = rotate_function()
@@ -173,7 +201,7 @@ def main():
                 pot = make_pot(kind, rng=100 * handles + seed, n_vertices=args.vertices,
                                handles=handles)
                 for level in DAMAGE:
-                    row = run_case(pot, level, seed + 1, support, rotate, args.points)
+                    row = run_case(pot, level, seed + 1, support, rotate, args.points, detect)
                     results.setdefault((level, handles), []).append(row)
                     print(f"{kind:6s} handles={handles} {level:6s} "
                           + " ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
@@ -184,6 +212,9 @@ def main():
         r["e_revolve"] < r["e_input"] for rows in results.values() for r in rows
     )
     errors = [r["rotate_error"] for rows in results.values() for r in rows if "rotate_error" in r]
+    axis_errors = [r["axis_error"] for rows in results.values() for r in rows if "axis_error" in r]
+    n_cases = sum(len(rows) for rows in results.values())
+    no_axis = n_cases - len(axis_errors)
     machine = (f"{os.cpu_count()} cores ({platform.machine()}), Python "
                f"{platform.python_version()}, numpy {np.__version__}")
     command = "python benchmarks/completion.py " + " ".join(sys.argv[1:])
@@ -196,7 +227,11 @@ def main():
             f"Pots: {', '.join(KINDS)}, {args.seeds} per kind and handle group, about "
             f"{args.vertices} vertices, irregular triangulation; broken with "
             "`core.synthetic.break_pot` (fragments x chunk radius as a fraction of the "
-            f"diagonal). Axis: the true one. Support: {support_name}. E from "
+            "diagonal). "
+            + ("Axis and support: those `core.detect.detect_axis` finds on the broken pot "
+               "(default method; a pot with no axis found counts as not repaired). "
+               if detect else f"Axis: the true one. Support: {support_name}. ")
+            + f"E from "
             f"{args.points} stratified points, winding number occupancy. Medians per row; "
             "won back = (E_repair - E_input) / (1 - E_input); seconds per repair exclude "
             "the support; the piece is made from the revolve repair (piece IoU: against the "
@@ -207,6 +242,9 @@ def main():
             *lines,
             "",
             f"Revolve repairs worse than their input: {worse}.",
+            *([f"Detected axes: median error {median(axis_errors):.3f} deg, "
+               f"largest {max(axis_errors, default=float('nan')):.3f} deg; "
+               f"no axis found on {no_axis} of {n_cases} pots."] if detect else []),
             rotate_note or f"Rotate mode failures: {len(errors)}"
             + (f" (first: {errors[0]})" if errors else ""),
             "",
