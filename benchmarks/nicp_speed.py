@@ -39,20 +39,7 @@ sys.path.insert(0, str(ROOT))
 from core.axis import Axis  # noqa: E402
 from core.nicp import NonRigidICP  # noqa: E402
 from core.repair_rotate import repair_rotate  # noqa: E402
-from core.synthetic import break_pot, cut_pot, make_pot  # noqa: E402
-
-
-def swollen(pot, amplitude=0.006):
-    """The pot with a smooth radial swelling of at most `amplitude` x diagonal."""
-    diag = np.linalg.norm(np.ptp(pot.V, axis=0))
-    X = pot.V - pot.axis.point
-    height = X @ pot.axis.direction
-    radial = X - np.outer(height, pot.axis.direction)
-    radial /= np.maximum(np.linalg.norm(radial, axis=1), 1e-12)[:, None]
-    t = (height - height.min()) / np.ptp(height)
-    angle = np.arctan2(radial[:, 2], radial[:, 0])
-    swell = amplitude * diag * np.sin(np.pi * t) * (0.6 + 0.4 * np.cos(angle))
-    return pot.V + swell[:, None] * radial
+from core.synthetic import break_pot, cut_pot, make_pot, swell  # noqa: E402
 
 
 def exact_solve(K, B, x0, precondition):
@@ -104,7 +91,7 @@ def main(argv=None):
              "|---|---|---|---|---|---|---|"]
     for n in sizes:
         pot = make_pot("vase", rng=args.seed, n_vertices=n)
-        source = swollen(pot)
+        source, _ = swell(pot, 0.006)
         diag = np.linalg.norm(np.ptp(pot.V, axis=0))
         fast = register(pot, source, baseline=False)
         exact = register(pot, source, baseline=True) if n <= args.baseline_max else None

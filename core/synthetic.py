@@ -721,6 +721,39 @@ def break_pot(pot, fragments=1, size=0.2, rng=None):
     return _keep_faces(pot, keep, f"broken {fragments}x{size:g}")
 
 
+def swell(pot, amplitude):
+    """A smooth, known deformation of a pot: a radial swelling, largest mid-height.
+
+    The swelling is `amplitude` x the diagonal at most, zero at the base and
+    rim, and varies around the axis (0.2 to 1 of its height-wise value), so
+    that a registration has something non-rigid to undo.
+
+    Parameters
+    ----------
+    pot : Pot
+    amplitude : float
+        Largest displacement as a fraction of the bounding-box diagonal.
+
+    Returns
+    -------
+    V : (n, 3) float
+        The swollen vertices.
+    displacement : (n,) float
+        How far each vertex moved (along its radial direction).
+    """
+    X = pot.V - pot.axis.point
+    height = X @ pot.axis.direction
+    radial = X - np.outer(height, pot.axis.direction)
+    length = np.linalg.norm(radial, axis=1)
+    radial /= np.maximum(length, 1e-12)[:, None]
+    t = (height - height.min()) / np.ptp(height)
+    angle = np.arctan2(radial[:, 2], radial[:, 0])
+    diag = np.linalg.norm(np.ptp(pot.V, axis=0))
+    displacement = amplitude * diag * np.sin(np.pi * t) * (0.6 + 0.4 * np.cos(angle))
+    displacement[length <= 1e-12] = 0.0  # vertices on the axis have no radial direction
+    return pot.V + displacement[:, None] * radial, displacement
+
+
 def random_pose(pot, rng=None, *, scale=(0.3, 3.0), shift=1.0, noise=0.0):
     """Place the pot with a random rotation, translation and uniform scale.
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from core.nicp import NonRigidICP, nonrigid_icp
-from core.synthetic import make_pot
+from core.synthetic import make_pot, swell
 
 
 @pytest.fixture(scope="module")
@@ -19,18 +19,6 @@ def surface_distance(P, V, F):
     return np.sqrt(igl.point_mesh_squared_distance(P, V, F)[0])
 
 
-def bulged(pot, amplitude):
-    """The pot bent and bulged: a smooth radial swelling `amplitude` x diagonal at most."""
-    X = pot.V - pot.axis.point
-    height = X @ pot.axis.direction
-    radial = X - np.outer(height, pot.axis.direction)
-    radial /= np.maximum(np.linalg.norm(radial, axis=1), 1e-12)[:, None]
-    t = (height - height.min()) / np.ptp(height)
-    angle = np.arctan2(radial[:, 2], radial[:, 0])
-    swell = amplitude * diagonal(pot.V) * np.sin(np.pi * t) * (0.6 + 0.4 * np.cos(angle))
-    return pot.V + swell[:, None] * radial, swell
-
-
 def roughness(V, F, displacement):
     """Size of the uniform Laplacian of a displacement field: large when it is not smooth."""
     A = igl.adjacency_matrix(F).astype(float)
@@ -39,7 +27,7 @@ def roughness(V, F, displacement):
 
 
 def test_recovers_a_smooth_deformation(pot):
-    source, bump = bulged(pot, 0.008)
+    source, bump = swell(pot, 0.008)
     before = surface_distance(source, pot.V, pot.F)
     out = nonrigid_icp(source, pot.F, pot.V, pot.F)
     after = surface_distance(out, pot.V, pot.F)
@@ -108,7 +96,7 @@ def test_landmarks_pull_beyond_the_distance_threshold(pot):
 
 
 def test_deterministic_and_inputs_untouched(pot):
-    source, _ = bulged(pot, 0.006)
+    source, _ = swell(pot, 0.006)
     source_copy, target_copy = source.copy(), pot.V.copy()
     registration = NonRigidICP(source, pot.F, pot.V, pot.F)
     first = registration.run()

@@ -252,3 +252,18 @@ def test_bundled_sample_matches_its_truth():
     assert validate_mesh(V, F).notes == []
     axis = Axis.from_dict(truth["axis"])
     assert normal_line_axis_mesh(V, F, rng=0).angle_to(axis) < 0.5
+
+
+def test_swell_is_smooth_radial_and_bounded():
+    from core.synthetic import make_pot, swell
+
+    pot = make_pot("jar", rng=4, n_vertices=3000)
+    diag = float(np.linalg.norm(np.ptp(pot.V, axis=0)))
+    V, moved = swell(pot, 0.01)
+    assert np.allclose(np.linalg.norm(V - pot.V, axis=1), moved)
+    assert 0.009 * diag < moved.max() <= 0.01 * diag + 1e-12
+    height = (pot.V - pot.axis.point) @ pot.axis.direction
+    ends = (height < height.min() + 1e-9) | (height > height.max() - 1e-9)
+    assert np.allclose(moved[ends], 0, atol=1e-12)
+    # Radial: the height of every vertex is unchanged.
+    assert np.allclose((V - pot.axis.point) @ pot.axis.direction, height)
