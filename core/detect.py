@@ -278,11 +278,11 @@ class AxisDetector:
 
         best = None
         for source, axis in candidates.items():
+            fit = axis_fit(V, self.normals, areas, axis, scale=diag)
             if params["refine_axis"]:
                 report(progress, 0.9, "refining the axis")
-                axis = self._refine(axis, support_args, areas, rng)
+                axis, fit = self._refine(axis, fit, support_args, areas, rng)
                 lap("refinement")
-            fit = axis_fit(V, self.normals, areas, axis, scale=diag)
             if best is None or fit.consistency > best[2].consistency:
                 best = (source, axis, fit)
         source, axis, fit = best
@@ -320,11 +320,12 @@ class AxisDetector:
             timings=timings, parameters=parameters, notes=result["notes"], circles=group,
             source=source, n_vertices=self.n_input, n_faces=len(F))
 
-    def _refine(self, axis, support_args, areas, rng):
+    def _refine(self, axis, fit, support_args, areas, rng):
         """Alternate support and robust refinement until the axis settles.
 
         A local fit on a nearly degenerate surface can wander, so the start
-        is kept unless the refined axis explains the normals as well.
+        (`axis`, whose `AxisFit` is `fit`) is kept unless the refined axis
+        explains the normals as well. Returns the axis kept and its fit.
         """
         V, diag, centre = self.mesh.V, self.diag, self.bbox_centre
         start = axis
@@ -336,9 +337,8 @@ class AxisDetector:
             axis = new
             if settled:
                 break
-        before = axis_fit(V, self.normals, areas, start, scale=diag).consistency
-        after = axis_fit(V, self.normals, areas, axis, scale=diag).consistency
-        return axis if after >= before - 0.02 else start
+        after = axis_fit(V, self.normals, areas, axis, scale=diag)
+        return (axis, after) if after.consistency >= fit.consistency - 0.02 else (start, fit)
 
     @property
     def bbox_centre(self):
