@@ -38,7 +38,7 @@ from benchmarks.common import (  # noqa: E402
 from core.detect import detect_axis  # noqa: E402
 from core.meshutil import bounding_box_diagonal  # noqa: E402
 from core.normal_line_fit import normal_line_axis_mesh, pca_axis  # noqa: E402
-from core.synthetic import (  # noqa: E402
+from devtools.synthetic import (  # noqa: E402
     KINDS,
     add_noise,
     break_pot,

@@ -40,7 +40,7 @@ def make_collection(folder, count, n_vertices, seed=0):
     import numpy as np
 
     from core.meshio import write_mesh
-    from core.synthetic import add_noise, break_pot, cut_pot, make_pot, random_pose
+    from devtools.synthetic import add_noise, break_pot, cut_pot, make_pot, random_pose
 
     kinds = ("jar", "vase", "bowl", "bottle")
     sizes = []

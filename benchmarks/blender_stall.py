@@ -59,7 +59,7 @@ def make_scan(bpy, faces, seed):
     from mathutils import Matrix
     from run_blender_tests import world_pose
 
-    from core.synthetic import break_pot, make_pot
+    from devtools.synthetic import break_pot, make_pot
 
     rng = np.random.default_rng(seed)
     pot = make_pot("jar", rng=rng, n_vertices=int(0.56 * faces), handles=1)

@@ -1,6 +1,6 @@
 """Completion of broken pots by every repair mode, with the paper's measure (eq. 6).
 
-Intact solid pots from `core.synthetic` (vase, bowl, bottle, jar; without
+Intact solid pots from `devtools.synthetic` (vase, bowl, bottle, jar; without
 and with a handle; irregular triangulation, about 50k vertices) are damaged
 in two ways: chunks knocked out (`break_pot`, three levels) and the damage
 of issue 11, made by other breaking processes: a band lost all the way round
@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from core.completion import CompletionReference, occupancy  # noqa: E402
 from core.repair import MODES, Repairer  # noqa: E402
 from core.repair_revolve import is_watertight  # noqa: E402
-from core.synthetic import KINDS, break_band, break_pot, make_pot, shatter_pot  # noqa: E402
+from devtools.synthetic import KINDS, break_band, break_pot, make_pot, shatter_pot  # noqa: E402
 
 # name: (description, damage(pot, seed) -> broken pot)
 DAMAGE = {
@@ -229,7 +229,7 @@ def main():
             f"Pots: {', '.join(sorted({r['kind'] for rows in results.values() for r in rows}))}"
             f", {args.seeds} per kind and handle group, about "
             f"{args.vertices} vertices, irregular triangulation. Damage: chunks knocked out "
-            "(`core.synthetic.break_pot`, fragments x radius as a fraction of the diagonal), "
+            "(`devtools.synthetic.break_pot`, fragments x radius as a fraction of the diagonal), "
             "sherds lost (`shatter_pot`) and bands lost all round (`break_band`, heights as "
             "fractions of the pot's height). "
             + ("Axis and support: those `core.detect.detect_axis` finds on the broken pot "

@@ -40,7 +40,7 @@ from benchmarks.common import RESULTS, machine, markdown_table, write_result
 from core.descriptors import compute_descriptor
 from core.fps import farthest_point_sampling
 from core.meshutil import submesh
-from core.synthetic import revolved_grid
+from devtools.synthetic import revolved_grid
 
 KEEP = (1.0, 0.75, 0.5, 0.25)
 T_STEPS = (0, 1, 2, 5, 10)

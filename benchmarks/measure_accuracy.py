@@ -1,6 +1,6 @@
 """Accuracy of the measurements (`core.measure`) against the generating profile, with their +/-.
 
-Generated vessels of every kind (`core.synthetic`, 100 mm tall), each:
+Generated vessels of every kind (`devtools.synthetic`, 100 mm tall), each:
 intact; broken (two chunks knocked out); cut to 50 % of the surface by a
 random cube; and a 25 % rim sherd (a quarter of the circumference from the
 rim down to an irregular break below mid-height). Each is posed randomly,
@@ -40,7 +40,7 @@ from benchmarks.common import machine, write_result  # noqa: E402
 from core.detect import detect_axis  # noqa: E402
 from core.measure import measure, mesh_eve, section_figures  # noqa: E402
 from core.orientation import rotation_onto_z  # noqa: E402
-from core.synthetic import (  # noqa: E402
+from devtools.synthetic import (  # noqa: E402
     KINDS,
     Pot,
     break_pot,

@@ -38,7 +38,7 @@ from core.axis import Axis  # noqa: E402
 from core.meshutil import bounding_box_diagonal  # noqa: E402
 from core.nicp import NonRigidICP  # noqa: E402
 from core.repair_rotate import repair_rotate  # noqa: E402
-from core.synthetic import break_pot, cut_pot, make_pot, swell  # noqa: E402
+from devtools.synthetic import break_pot, cut_pot, make_pot, swell  # noqa: E402
 
 
 def register(pot, source, baseline):

@@ -26,7 +26,7 @@ from core.normal_line_fit import (  # noqa: E402
     pca_axis,
     vertex_normals_and_areas,
 )
-from core.synthetic import make_pot, random_pose  # noqa: E402
+from devtools.synthetic import make_pot, random_pose  # noqa: E402
 
 
 def main(argv=None):

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import machine, write_result  # noqa: E402
 from core.detect import detect_axis  # noqa: E402
-from core.synthetic import add_noise, break_pot, cut_pot, make_pot, random_pose  # noqa: E402
+from devtools.synthetic import add_noise, break_pot, cut_pot, make_pot, random_pose  # noqa: E402
 
 PLACEMENTS = [(0.0, 1.0), (1e3, 1.0), (1e5, 1.0), (1e7, 1.0), (0.0, 1e-6), (0.0, 1e-3),
               (0.0, 1e3), (0.0, 1e6), (5e5, 1e3)]

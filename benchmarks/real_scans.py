@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.common import command, machine, write_result  # noqa: E402
 from core.axis import Axis  # noqa: E402
 from core.normal_line_fit import normal_line_axis_mesh  # noqa: E402
-from core.synthetic import Pot, break_pot, cut_pot, random_pose  # noqa: E402
+from devtools.synthetic import Pot, break_pot, cut_pot, random_pose  # noqa: E402
 
 DATA = ROOT / "benchmarks" / "data" / "real"
 LEVELS = (1.0, 0.5, 0.25)

@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from core.axis import Axis  # noqa: E402
 from core.repair import Repairer  # noqa: E402
 from core.support import symmetric_support  # noqa: E402
-from core.synthetic import break_band, make_pot  # noqa: E402
+from devtools.synthetic import break_band, make_pot  # noqa: E402
 
 PLACEMENTS = [(0.0, 1.0), (1e7, 1.0), (0.0, 1e-6), (0.0, 1e-9), (0.0, 1e6), (1e7, 1e3)]
 

@@ -26,7 +26,7 @@ from benchmarks.common import RESULTS, command, machine, median_time, write_resu
 from core.detect import detect_axis  # noqa: E402
 from core.repair import repair  # noqa: E402
 from core.support import symmetric_support  # noqa: E402
-from core.synthetic import break_pot, make_pot  # noqa: E402
+from devtools.synthetic import break_pot, make_pot  # noqa: E402
 
 TARGET_SECONDS = 30.0  # per repair at about 50k vertices on 2 cores
 RUNS = [

@@ -42,7 +42,7 @@ def make(n_vertices, seed, path):
     """Child process: a broken, posed jar of about `n_vertices` vertices, saved to `path`."""
     import numpy as np
 
-    from core.synthetic import add_noise, break_pot, cut_pot, make_pot, random_pose
+    from devtools.synthetic import add_noise, break_pot, cut_pot, make_pot, random_pose
 
     rng = np.random.default_rng(seed)
     pot = make_pot("jar", rng=rng, n_vertices=int(n_vertices * 1.6), handles=1, bumps=1)

@@ -71,7 +71,7 @@ def pot_in_scene(bpy):
     from mathutils import Matrix
     from scipy.spatial.transform import Rotation  # scipy and igl: the bundled wheels
 
-    from core import synthetic  # from the repository
+    from devtools import synthetic  # from the repository
 
     rng = np.random.default_rng(11)
     pot = synthetic.break_pot(synthetic.make_pot("vase", rng=rng, n_vertices=5000, handles=1),

@@ -17,8 +17,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.synthetic import break_pot, cut_pot, make_pot, random_pose  # noqa: E402
 from core.validate import validate_mesh  # noqa: E402
+from devtools.synthetic import break_pot, cut_pot, make_pot, random_pose  # noqa: E402
 
 
 def main(argv=None):

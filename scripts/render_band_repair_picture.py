@@ -23,7 +23,7 @@ from render_repair_picture import clay_material
 
 from core.detect import detect_axis  # render_picture put the repository on the path
 from core.repair import repair
-from core.synthetic import break_band, make_pot
+from devtools.synthetic import break_band, make_pot
 
 
 def colour_material(name, rgb):

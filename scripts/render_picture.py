@@ -21,7 +21,7 @@ from mathutils import Matrix, Vector
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the generator, imported as core (this script is not shipped)
 
-from core.synthetic import break_pot, make_pot  # noqa: E402
+from devtools.synthetic import break_pot, make_pot  # noqa: E402
 
 
 def load_addon():

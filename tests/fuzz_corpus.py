@@ -41,9 +41,9 @@ import core.cli  # noqa: E402
 import core.detect  # noqa: E402
 import core.profile_svg  # noqa: E402
 import core.support  # noqa: E402
-from core import synthetic  # noqa: E402
 from core.command import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK  # noqa: E402
 from core.meshio import write_mesh  # noqa: E402
+from devtools import synthetic  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results" / "fuzz_classes.md"
 

@@ -6,8 +6,8 @@ Test files import these directly; `conftest.py` holds the pytest fixtures.
 import igl
 import numpy as np
 
-from core import synthetic
 from core.meshutil import bounding_box_diagonal, submesh
+from devtools import synthetic
 
 
 def box_mesh(size=(1.0, 1.0, 1.0), subdivisions=4):

@@ -1,7 +1,7 @@
 """Exact solids of revolution with closed-form measurements: a cylinder cup, a cone frustum,
 a hemisphere bowl. Each is a wall section (r, h) from the axis at the base, out along the
 base, up the outer wall, over a flat rim and back down the inside to the axis, revolved
-about +Y through the origin on a regular grid (`core.synthetic.revolved_grid`).
+about +Y through the origin on a regular grid (`devtools.synthetic.revolved_grid`).
 """
 
 from dataclasses import dataclass
@@ -10,7 +10,7 @@ from itertools import pairwise
 import numpy as np
 
 from core.axis import Axis
-from core.synthetic import revolved_grid
+from devtools.synthetic import revolved_grid
 
 
 @dataclass

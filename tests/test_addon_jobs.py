@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from axisym_addon import jobs
-from core import synthetic
+from devtools import synthetic
 
 
 @pytest.fixture(scope="module")

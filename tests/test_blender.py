@@ -30,12 +30,12 @@ if importlib.util.find_spec("bpy") is None:
 
 ZIP_PLATFORMS = {"linux_x64": "linux-x64", "windows_x64": "windows-x64",
                  "macos_x64": "macos-x64", "macos_arm64": "macos-arm64"}
-FORBIDDEN = ("tests/", "benchmarks/", "scripts/", "docs/", "samples/", "__pycache__", ".pyc",
-             ".pytest_cache", ".ruff_cache", ".git", ".venv", ".cache", "dist/", "versions.toml")
-# Command-line and generator modules: the add-on never imports them, so the zip leaves them out.
+FORBIDDEN = ("tests/", "benchmarks/", "scripts/", "devtools/", "docs/", "samples/",
+             "__pycache__", ".pyc", ".pytest_cache", ".ruff_cache", ".git", ".venv", ".cache",
+             "dist/", "versions.toml")
+# Command-line modules: the add-on never imports them, so the zip leaves them out.
 COMMAND_LINE_ONLY = ("core/__main__.py", "core/cli.py", "core/batch.py", "core/report.py",
-                     "core/thumbnail.py", "core/measure_cli.py", "core/measure_drawing.py",
-                     "core/synthetic.py")
+                     "core/thumbnail.py", "core/measure_cli.py", "core/measure_drawing.py")
 CHECK_TIMEOUT = 600  # seconds for all checks in one Blender (about 60 s on 2 shared cores)
 ENV_TIMEOUT = 1800  # making an environment downloads bpy (about 400 MB) the first time
 

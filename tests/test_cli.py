@@ -8,11 +8,11 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from core import synthetic
 from core.axis import Axis
 from core.meshio import read_mesh, write_mesh
 from core.repair_revolve import is_watertight, signed_volume
 from core.validate import validate_mesh
+from devtools import synthetic
 
 ROOT = Path(__file__).resolve().parents[1]
 

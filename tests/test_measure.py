@@ -4,7 +4,7 @@ from solids import cone_frustum, cylinder_cup, hemisphere_bowl, keep_faces, rigi
 
 from core.axis import Axis
 from core.measure import fit_rim_circle, measure, section_figures, volume_unit
-from core.synthetic import make_pot
+from devtools.synthetic import make_pot
 
 FAST = dict(refits=1, n_samples=30_000)
 

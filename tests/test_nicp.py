@@ -4,7 +4,7 @@ import pytest
 from helpers import diagonal
 
 from core.nicp import NonRigidICP, nonrigid_icp
-from core.synthetic import make_pot, swell
+from devtools.synthetic import make_pot, swell
 
 
 @pytest.fixture(scope="module")

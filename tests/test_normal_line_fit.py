@@ -10,7 +10,7 @@ from core.normal_line_fit import (
     pca_axis,
     vertex_normals_and_areas,
 )
-from core.synthetic import cut_pot, make_pot, random_pose
+from devtools.synthetic import cut_pot, make_pot, random_pose
 
 
 @pytest.mark.parametrize("kind", ["vase", "bowl", "bottle", "jar"])

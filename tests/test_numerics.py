@@ -8,12 +8,12 @@ import pytest
 from helpers import broken_pot, diagonal
 from scipy.spatial.transform import Rotation
 
-from core import synthetic
 from core.axis import Axis
 from core.detect import MAX_PIECE_OFFSET_SD, AxisDetector, detect_axis
 from core.errors import AnalysisError, check_finite
 from core.refine_axis import refine_axis_profile, vertex_normals
 from core.validate import validate_mesh
+from devtools import synthetic
 
 DATA = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "real"
 

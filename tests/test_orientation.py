@@ -8,7 +8,7 @@ from core.orientation import (
     orient,
     rotation_onto_z,
 )
-from core.synthetic import cut_pot, make_pot, random_pose
+from devtools.synthetic import cut_pot, make_pot, random_pose
 
 
 def true_up(posed, intact):

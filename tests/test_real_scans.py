@@ -19,7 +19,7 @@ import pytest
 from core.axis import Axis
 from core.detect import detect_axis
 from core.normal_line_fit import normal_line_axis_mesh
-from core.synthetic import Pot, break_pot, cut_pot, random_pose
+from devtools.synthetic import Pot, break_pot, cut_pot, random_pose
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "benchmarks" / "data" / "real"

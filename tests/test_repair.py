@@ -4,13 +4,13 @@ import igl
 import numpy as np
 import pytest
 
-from core import synthetic
 from core.completion import completion_score
 from core.progress import Cancelled
 from core.repair import Repairer, mode_defaults, mode_options, repair
 from core.repair_revolve import is_watertight, signed_volume
 from core.support import symmetric_support
 from core.validate import validate_mesh
+from devtools import synthetic
 
 
 @pytest.fixture(scope="module")

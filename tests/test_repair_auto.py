@@ -4,12 +4,12 @@ import igl
 import numpy as np
 import pytest
 
-from core import synthetic
 from core.completion import CompletionReference
 from core.fill_check import check_fill, polygon_signed_distance
 from core.profile import extract_profile
 from core.repair import MODES, Repairer, repair
 from core.support import symmetric_support
+from devtools import synthetic
 
 
 def won_back(after, before):

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from core import synthetic
 from core.axis import Axis
 from core.repair import Repairer
 from core.support import symmetric_support
+from devtools import synthetic
 
 
 @pytest.fixture(scope="module")

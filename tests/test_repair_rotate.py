@@ -6,7 +6,7 @@ from helpers import diagonal
 from core.axis import Axis, frame_from_axis
 from core.progress import Cancelled
 from core.repair_rotate import RotateRepair, repair_rotate
-from core.synthetic import Pot, make_pot
+from devtools.synthetic import Pot, make_pot
 
 SECTOR_START, SECTOR_WIDTH = 100.0, 90.0
 

@@ -5,12 +5,12 @@ import manifold3d
 import numpy as np
 import pytest
 
-from core import synthetic
 from core.completion import CompletionReference
 from core.repair import repair
 from core.repair_revolve import signed_volume
 from core.stitch import _from_manifold, _manifold, is_closed_manifold, stitch_fill
 from core.support import symmetric_support
+from devtools import synthetic
 
 
 @pytest.fixture(scope="module")

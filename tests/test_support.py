@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from helpers import broken_pot
 
-from core import synthetic
 from core.axis import Axis
 from core.support import SymmetricSupport, symmetric_support
+from devtools import synthetic
 
 
 @pytest.fixture(scope="module")

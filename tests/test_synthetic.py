@@ -10,7 +10,8 @@ from scipy.spatial import cKDTree
 from core.axis import Axis, frame_from_axis
 from core.meshio import read_mesh
 from core.normal_line_fit import normal_line_axis_mesh
-from core.synthetic import (
+from core.validate import validate_mesh
+from devtools.synthetic import (
     KINDS,
     Pot,
     add_noise,
@@ -22,7 +23,6 @@ from core.synthetic import (
     revolved_grid,
     shatter_pot,
 )
-from core.validate import validate_mesh
 
 
 def area(pot):
@@ -310,7 +310,7 @@ def test_bundled_sample_matches_its_truth():
 
 
 def test_swell_is_smooth_radial_and_bounded():
-    from core.synthetic import make_pot, swell
+    from devtools.synthetic import make_pot, swell
 
     pot = make_pot("jar", rng=4, n_vertices=3000)
     diag = diagonal(pot.V)

@@ -169,7 +169,7 @@ def make_test_pot(seed, n_vertices=4000, handles=2, kind="vase"):
     """
     import numpy as np
 
-    from core.synthetic import break_pot, make_pot
+    from devtools.synthetic import break_pot, make_pot
 
     rng = np.random.default_rng(seed)
     pot = make_pot(kind, rng=rng, n_vertices=n_vertices, handles=handles)
@@ -952,8 +952,8 @@ def test_repair(session):
     import igl
     import numpy as np
 
-    from core import synthetic
     from core.repair_revolve import is_watertight
+    from devtools import synthetic
 
     bpy = session.bpy
     session.new_scene()
@@ -1061,7 +1061,7 @@ def test_repair(session):
 def test_repair_bad_input(session):
     import numpy as np
 
-    from core import synthetic
+    from devtools import synthetic
 
     bpy = session.bpy
     session.new_scene()

@@ -26,7 +26,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from .axis import Axis
+from core.axis import Axis
 
 KINDS = ("vase", "bowl", "bottle", "jar")
 
