@@ -8,7 +8,9 @@ count follows the local circumference, zipped together by angle. Handles are
 swept tubes stitched into the outer wall (one connected surface); bumps are
 local knobs pushed out of the outer wall. Both are marked in `Pot.handle`.
 
-`cut_pot`, `break_pot` (chunks knocked out), `break_band` (a band lost all
+`cut_pot`, `break_pot` (chunks knocked out, break edges left open),
+`fracture_pot` (fragments subtracted by an exact boolean: a closed solid with
+break faces, as a real broken pot is scanned), `break_band` (a band lost all
 round), `shatter_pot` (sherds lost) and `random_pose` then damage and place
 the pot while keeping the ground-truth axis and handle mask consistent.
 """
@@ -860,6 +862,118 @@ def shatter_pot(pot, pieces=24, lost=4, rng=None):
     order = np.argsort(np.linalg.norm(seeds - seeds[first], axis=1))
     gone = np.isin(sherd, order[: int(lost)])
     return _keep_faces(pot, ~gone, f"shattered {lost}/{pieces}", min_part=0.002)
+
+
+def fracture_solids(pot, fragments=1, size=0.15, rng=None, segments=None):
+    """Rough closed blobs to break out of a pot: the lost fragments of `fracture_pot`.
+
+    Each blob is a sphere of radius `size` times the bounding-box diagonal
+    about a random surface point (area-weighted), its radius perturbed over
+    the direction by random low and high frequency waves, as the chunks of
+    `break_pot` are. A radial perturbation of a sphere keeps it star-shaped,
+    so every blob is a closed manifold solid without self-intersections.
+
+    Parameters
+    ----------
+    pot : Pot
+    fragments : int
+        Number of blobs.
+    size : float
+        Mean blob radius as a fraction of the bounding-box diagonal.
+    rng : None, int or numpy.random.Generator
+    segments : int, optional
+        Segments round each blob's equator (default: the pot's mean edge
+        length along it, so the break faces are meshed as finely as the pot).
+
+    Returns
+    -------
+    manifold3d.Manifold
+        The union of the blobs (empty for ``fragments == 0``).
+    """
+    import manifold3d
+
+    if fragments < 0 or size <= 0:
+        raise ValueError("fragments must be >= 0 and size > 0")
+    rng = np.random.default_rng(rng)
+    diag = np.linalg.norm(np.ptp(pot.V, axis=0))
+    area = _face_areas(pot.V, pot.F)
+    centroids = pot.V[pot.F].mean(axis=1)
+    if segments is None:
+        segments = np.clip(2 * np.pi * size * diag / igl.avg_edge_length(pot.V, pot.F), 16, 512)
+    sphere = manifold3d.Manifold.sphere(1.0, int(segments)).to_mesh64()
+    unit = np.array(sphere.vert_properties, dtype=float)[:, :3]
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    blobs = []
+    for _ in range(int(fragments)):
+        centre = centroids[rng.choice(len(pot.F), p=area / area.sum())]
+        waves = rng.normal(size=(12, 3)) * np.r_[[1.5] * 6, [8.0] * 6][:, None]
+        amp = np.r_[[0.25] * 6, [0.04] * 6] / np.sqrt(3)
+        wobble = np.sin(unit @ waves.T + rng.uniform(0, 2 * np.pi, 12)) @ amp
+        points = centre + unit * (size * diag * (1 + wobble))[:, None]
+        mesh = manifold3d.Mesh64(vert_properties=np.ascontiguousarray(points),
+                                 tri_verts=np.array(sphere.tri_verts, dtype=np.uint64))
+        blobs.append(manifold3d.Manifold(mesh))
+    return manifold3d.Manifold.batch_boolean(blobs, manifold3d.OpType.Add) if blobs else \
+        manifold3d.Manifold()
+
+
+def fracture_pot(pot, fragments=1, size=0.15, rng=None, min_part=0.01):
+    """Break rough fragments out of a closed pot, leaving a closed solid with break faces.
+
+    Real broken pots are scanned whole, fracture faces included, so the scan
+    is a closed solid. Here the blobs of `fracture_solids` are subtracted from
+    the intact pot by manifold3d's exact boolean difference: the result is a
+    closed, edge-manifold, outward-oriented solid whose break faces are the
+    blobs' surface inside the wall. Separate parts with less than `min_part`
+    of the remaining volume (crumbs) are dropped; parts that stay are kept in
+    place.
+
+    Parameters
+    ----------
+    pot : Pot
+        A closed, manifold pot (`make_pot`).
+    fragments : int
+        Number of fragments lost.
+    size : float
+        Mean fragment radius as a fraction of the bounding-box diagonal.
+    rng : None, int or numpy.random.Generator
+    min_part : float
+        Smallest share of the volume a separate part keeps.
+
+    Returns
+    -------
+    Pot
+        The broken solid. Vertices on the intact surface keep their `handle`
+        flag and `source` index; vertices made by the boolean (on the break
+        faces and the break lines) have ``handle False`` and ``source -1``.
+
+    Raises
+    ------
+    ValueError
+        If the pot is not a closed manifold solid, or nothing of it remains.
+    """
+    import manifold3d
+
+    solid = manifold3d.Manifold(manifold3d.Mesh64(
+        vert_properties=np.ascontiguousarray(pot.V, dtype=float),
+        tri_verts=np.ascontiguousarray(pot.F, dtype=np.uint64)))
+    if solid.status() != manifold3d.Error.NoError:
+        raise ValueError(f"the pot is not a closed manifold solid ({solid.status()})")
+    broken = solid - fracture_solids(pot, fragments, size, rng)
+    parts = broken.decompose()
+    volumes = np.array([part.volume() for part in parts])
+    if len(parts) == 0 or volumes.sum() <= 0:
+        raise ValueError("nothing of the pot remains")
+    kept = [part for part, v in zip(parts, volumes, strict=True) if v >= min_part * volumes.sum()]
+    broken = manifold3d.Manifold.batch_boolean(kept, manifold3d.OpType.Add)
+    mesh = broken.to_mesh64()
+    V = np.asarray(mesh.vert_properties, dtype=float)[:, :3].copy()
+    F = np.asarray(mesh.tri_verts, dtype=np.int64).copy()
+    distance, nearest = cKDTree(pot.V).query(V)
+    on_intact = distance <= 1e-9 * np.linalg.norm(np.ptp(pot.V, axis=0))
+    return Pot(V=V, F=F, axis=pot.axis, handle=pot.handle[nearest] & on_intact,
+               name=f"{pot.name}, fractured {fragments}x{size:g}",
+               source=np.where(on_intact, pot.source[nearest], -1))
 
 
 def swell(pot, amplitude):

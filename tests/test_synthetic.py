@@ -9,6 +9,7 @@ from scipy.spatial import cKDTree
 
 from core.axis import Axis, frame_from_axis
 from core.meshio import read_mesh
+from core.meshutil import occupancy
 from core.normal_line_fit import normal_line_axis_mesh
 from core.validate import validate_mesh
 from devtools.synthetic import (
@@ -18,6 +19,8 @@ from devtools.synthetic import (
     break_band,
     break_pot,
     cut_pot,
+    fracture_pot,
+    fracture_solids,
     make_pot,
     random_pose,
     revolved_grid,
@@ -183,6 +186,37 @@ def test_break_removes_rough_chunks():
     # The break line is rough: longer than a circle around the same area.
     assert max(len(lp) for lp in loops) > 20
     assert break_pot(pot, fragments=0, rng=1).V.shape == pot.V.shape
+
+
+def test_fracture_leaves_a_closed_solid_with_break_faces_and_the_blobs_volume_lost():
+    pot = make_pot("jar", rng=4, n_vertices=6000, handles=1)
+    broken = fracture_pot(pot, fragments=2, size=0.15, rng=5)
+    F = broken.F
+    assert len(igl.boundary_facets(F)[0]) == 0 and igl.is_edge_manifold(F)[0]
+    # Break faces: surface that is not on the intact pot.
+    assert 0.05 < (broken.source < 0).mean() < 0.5
+    on_intact = broken.source >= 0
+    assert np.allclose(broken.V[on_intact], pot.V[broken.source[on_intact]])
+    assert np.array_equal(broken.handle[on_intact], pot.handle[broken.source[on_intact]])
+    # The volume lost is the pot's volume inside the blobs, checked against
+    # winding numbers at random points (independent of the boolean).
+    lost = signed_volume(pot.V, pot.F) - signed_volume(broken.V, F)
+    assert lost > 0.03 * signed_volume(pot.V, pot.F)
+    blobs = fracture_solids(pot, fragments=2, size=0.15, rng=5).to_mesh64()
+    BV = np.asarray(blobs.vert_properties)[:, :3]
+    BF = np.asarray(blobs.tri_verts, dtype=np.int64)
+    rng = np.random.default_rng(0)
+    lo, hi = pot.V.min(axis=0), pot.V.max(axis=0)
+    points = rng.uniform(lo, hi, size=(40_000, 3))
+    inside_pot = occupancy(pot.V, pot.F, points)
+    inside_both = inside_pot & occupancy(BV, BF, points)
+    box = np.prod(hi - lo)
+    assert inside_both.mean() * box == pytest.approx(lost, rel=0.15)
+    in_broken = occupancy(broken.V, F, points)
+    assert not (in_broken & ~inside_pot).any()
+    assert (in_broken == (inside_pot & ~inside_both)).mean() > 0.995
+    with pytest.raises(ValueError, match="closed manifold"):
+        fracture_pot(break_pot(pot, size=0.1, rng=1), rng=2)
 
 
 def test_a_band_lost_all_round_leaves_no_height_of_it_at_any_angle():
