@@ -173,35 +173,32 @@ def run_command(run, args):
                 how = "terminated" if isinstance(err, _Terminated) else "interrupted"
                 print(f"{how}: stopped; no partial file left", file=sys.stderr)
                 return EXIT_INTERRUPTED
-            except AnalysisFailed as err:
+            except Exception as err:  # every failure becomes one exit code and one line
                 _show_traceback(verbose)
-                print(f"analysis failed: {_one_line(err)}", file=sys.stderr)
-                return EXIT_ANALYSIS_FAILED
-            except np.linalg.LinAlgError as err:  # a ValueError, but never the input's fault
-                _show_traceback(verbose)
-                print(f"analysis failed: LinAlgError: {_one_line(err)}", file=sys.stderr)
-                return EXIT_ANALYSIS_FAILED
-            except ValueError as err:
-                _show_traceback(verbose)
-                print(f"error: {_one_line(err)}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            except OSError as err:
-                _show_traceback(verbose)
-                print(f"error: {_os_error_line(err)}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            except MemoryError:
-                _show_traceback(verbose)
-                print("analysis failed: out of memory (try a decimated copy of the mesh)",
-                      file=sys.stderr)
-                return EXIT_ANALYSIS_FAILED
-            except Exception as err:  # an algorithm that could not finish on a valid input
-                _show_traceback(verbose)
-                print(f"analysis failed: {type(err).__name__}: {_one_line(err)}"
-                      + ("" if verbose else " (--verbose shows where)"), file=sys.stderr)
-                return EXIT_ANALYSIS_FAILED
+                code, line = _failure(err, verbose)
+                print(line, file=sys.stderr)
+                return code
     finally:
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
+
+
+def _failure(err, verbose):
+    """The exit code and the stderr line for an exception a subcommand raised."""
+    if isinstance(err, AnalysisFailed):
+        return EXIT_ANALYSIS_FAILED, f"analysis failed: {_one_line(err)}"
+    if isinstance(err, np.linalg.LinAlgError):  # a ValueError, but never the input's fault
+        return EXIT_ANALYSIS_FAILED, f"analysis failed: LinAlgError: {_one_line(err)}"
+    if isinstance(err, ValueError):
+        return EXIT_BAD_INPUT, f"error: {_one_line(err)}"
+    if isinstance(err, OSError):
+        return EXIT_BAD_INPUT, f"error: {_os_error_line(err)}"
+    if isinstance(err, MemoryError):
+        return EXIT_ANALYSIS_FAILED, ("analysis failed: out of memory (try a decimated copy "
+                                      "of the mesh)")
+    # An algorithm that could not finish on a valid input.
+    return EXIT_ANALYSIS_FAILED, (f"analysis failed: {type(err).__name__}: {_one_line(err)}"
+                                  + ("" if verbose else " (--verbose shows where)"))
 
 
 def _show_traceback(verbose):

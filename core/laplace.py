@@ -23,7 +23,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .errors import AnalysisError
-from .meshutil import submesh
+from .meshutil import face_areas, submesh
 from .validate import degenerate_faces
 
 # fast-simplification's gentlest schedule: its default (7) leaves eigenvalue
@@ -209,10 +209,7 @@ def cluster_vertices(V, F, target_vertices):
     G : (l, 3) int
         The faces whose corners fell in three different cells, without duplicates.
     """
-    T = V[F]
-    area = 0.5 * float(np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]),
-                                      axis=1).sum())
-    del T
+    area = float(face_areas(V, F).sum())
     # A surface crosses about area / cell^2 cells (a little more where it bends).
     cell = np.sqrt(area / target_vertices)
     index = np.floor((V - V.min(axis=0)) / cell).astype(np.int64)

@@ -56,11 +56,11 @@ from scipy.stats import t as student_t
 
 from .axis import Axis
 from .fps import farthest_point_sampling
+from .meshutil import vertex_areas
 from .orientation import (
     Orientation,
     angular_coverage,
     face_angle_intervals,
-    face_areas,
     orient,
     upright_transform,
 )
@@ -643,8 +643,7 @@ def measure(V, F, axis: Axis, support_mask=None, *, units="mm", refits=8, rng=No
     if refits > 0:
         diag, _ = mesh_scale(Vc)
         normals = vertex_normals(Vc, Fc)
-        area = np.bincount(Fc.ravel(), weights=np.repeat(face_areas(Vc, Fc) / 3, 3),
-                           minlength=len(Vc))
+        area = vertex_areas(Vc, Fc)
         support = area if mask is None else area * mask
         label, n_patches = _patches(Vc, support, PATCHES, rng)
         refit_reader = _Reader(Vc, Fc, mask, orientation.up, max(n_samples // 2, 20_000))

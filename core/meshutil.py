@@ -2,7 +2,8 @@
 
 Each is a few lines, but written once here so that every module measures
 the same thing the same way: the bounding-box diagonal that relative
-lengths refer to, the sub-mesh of some faces, the enclosed volume, weighted
+lengths refer to, the sub-mesh of some faces, the enclosed volume, face and
+vertex areas, weighted
 quantiles, an orthonormal frame around a direction, the foot of a point on
 a line, inside/outside by winding number and the faces' boundary edges.
 """
@@ -78,6 +79,41 @@ def signed_volume(V, F):
     F = np.asarray(F, dtype=np.int64)
     A, B, C = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     return float(np.einsum("ij,ij->i", A, np.cross(B, C)).sum() / 6.0)
+
+
+def face_areas(V, F):
+    """Area of each triangle.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+
+    Returns
+    -------
+    (m,) float
+    """
+    V = np.asarray(V, dtype=float)
+    F = np.asarray(F, dtype=np.int64)
+    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+
+
+def vertex_areas(V, F):
+    """A third of the area of each incident face, summed per vertex (the lumped mass).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+
+    Returns
+    -------
+    (n,) float
+        Zero for vertices no face uses; the entries sum to the surface area.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    return np.bincount(F.ravel(), weights=np.repeat(face_areas(V, F) / 3.0, 3),
+                       minlength=len(V))
 
 
 def weighted_percentile(x, w, q):

@@ -30,7 +30,7 @@ import scipy.sparse as sp
 
 from .axis import Axis
 from .frame import UnitFrame
-from .meshutil import weighted_median
+from .meshutil import face_areas, vertex_areas, weighted_median
 from .validate import validate_mesh, validate_points
 
 TUKEY_C = 4.685  # 95 % efficiency under Gaussian residuals
@@ -330,8 +330,7 @@ def vertex_normals_and_areas(V, F, smoothing=0):
         V, F, igl.PerVertexNormalsWeightingType.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA
     )
     N = np.nan_to_num(N)
-    area = np.bincount(F.ravel(), weights=np.repeat(igl.doublearea(V, F) / 6.0, 3),
-                       minlength=len(V))
+    area = vertex_areas(V, F)
     if smoothing > 0:
         average = igl.adjacency_matrix(F).astype(float) @ sp.diags(area) + sp.diags(area)
         for _ in range(int(smoothing)):
@@ -403,7 +402,7 @@ def pca_axis(V, F):
     frame = UnitFrame(V, F)
     mesh = validate_mesh(frame.to_unit(V), F)
     T = mesh.V[mesh.F]  # (m, 3 corners, 3)
-    area = 0.5 * igl.doublearea(mesh.V, mesh.F)
+    area = face_areas(mesh.V, mesh.F)
     total = area.sum()
     s = T.sum(axis=1)
     centroid = (area @ s) / (3 * total)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .axis import Axis, frame_from_axis
-from .meshutil import bounding_box_diagonal
+from .meshutil import bounding_box_diagonal, face_areas
 
 # A floor face is flat across the axis (|cos| of its normal to the axis above FLAT) and
 # nearer the axis than FLOOR_RADIUS of the largest radius (a bowl's wide lip and a
@@ -182,11 +182,6 @@ def end_coverage(V, F, axis: Axis, up, band):
     near_top = h[F].max(axis=1) >= h.max() - band
     start, span = face_angle_intervals(V, F[near_top], axis)
     return angular_coverage(start, span)
-
-
-def face_areas(V, F):
-    """Area (m,) of each triangle."""
-    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
 
 
 def axis_sign(V, F, axis: Axis, support_mask=None, profile=None):

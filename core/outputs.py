@@ -311,25 +311,27 @@ def _write_bytes(path, data):
         handle.write(data)
 
 
+def _write_one(kind, path, value):
+    """Write one file through the `OutputSet` method named `kind`."""
+    with OutputSet() as out:
+        getattr(out, kind)(path, value)
+
+
 def write_text(path, text):
     """Write a text file atomically (see `OutputSet`)."""
-    with OutputSet() as out:
-        out.text(path, text)
+    _write_one("text", path, text)
 
 
 def write_bytes(path, data):
     """Write raw bytes atomically."""
-    with OutputSet() as out:
-        out.bytes(path, data)
+    _write_one("bytes", path, data)
 
 
 def write_json(path, doc):
     """Write a JSON document atomically."""
-    with OutputSet() as out:
-        out.json(path, doc)
+    _write_one("json", path, doc)
 
 
 def write_npy(path, array):
     """Write a ``.npy`` array atomically."""
-    with OutputSet() as out:
-        out.npy(path, array)
+    _write_one("npy", path, array)
