@@ -17,6 +17,7 @@ import numpy as np
 from bpy.props import IntProperty
 
 from . import scan
+from .panel import SidebarPanel
 
 SUPPORT_THRESHOLD = 0.5
 PREFIX = "axisym_"
@@ -156,13 +157,9 @@ class AXISYM_OT_measure(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class AXISYM_PT_measurements(bpy.types.Panel):
+class AXISYM_PT_measurements(SidebarPanel, bpy.types.Panel):
     bl_label = "Measurements"
-    bl_idname = "AXISYM_PT_measurements"
     bl_parent_id = "AXISYM_PT_axis"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "AxiSym"
 
     def draw(self, context):
         layout = self.layout

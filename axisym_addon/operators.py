@@ -143,6 +143,11 @@ class Run:
                 return end.value
 
 
+def scan_identity(obj):
+    """(session uid, name, vertex count) of a scan, for `gone_problem` once a run ends."""
+    return obj.session_uid, obj.name, len(obj.data.vertices)
+
+
 def gone_problem(uid, name, n_vertices, during):
     """(object, None) if the scan is still there unchanged, else (None, why not)."""
     obj = scan.find_object(uid)
@@ -165,6 +170,11 @@ def describe(direction, point):
 
 def settings(context):
     return context.scene.axisym
+
+
+def panel_choice(prop, name, **options):
+    """An operator property that `from_panel` takes from the panel unless a script sets it."""
+    return prop(name=name, description="Unset: the panel's choice", **options)
 
 
 def from_panel(operator, context, names):
@@ -278,7 +288,13 @@ class SupportBand:
         max=0.2, precision=4, description="Support distance to a circle, fraction of the diagonal")
 
 
-class AXISYM_OT_detect_axis(SupportBand, WorkerOperator, bpy.types.Operator):
+class PanelSeed:
+    """The seed of the operators that take the panel's seed unless a script sets one (a mixin)."""
+
+    seed: IntProperty(name="Seed", default=0, min=0, description="Unset: the panel's seed")
+
+
+class AXISYM_OT_detect_axis(SupportBand, PanelSeed, WorkerOperator, bpy.types.Operator):
     """Find the axis of revolution of the selected meshes and the region that shares it"""
 
     bl_idname = "axisym.detect_axis"
@@ -287,11 +303,9 @@ class AXISYM_OT_detect_axis(SupportBand, WorkerOperator, bpy.types.Operator):
     # live in the AxiSym panel.
     bl_options = {"UNDO"}  # noqa: RUF012 (Blender reads a plain set)
 
-    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="DEFAULT",
-                         description="Unset: the panel's choice")
-    descriptor: EnumProperty(name="Descriptor", items=DESCRIPTOR_ITEMS, default="DEFAULT",
-                             description="Unset: the panel's choice")
-    seed: IntProperty(name="Seed", default=0, min=0, description="Unset: the panel's seed")
+    method: panel_choice(EnumProperty, "Method", items=METHOD_ITEMS, default="DEFAULT")
+    descriptor: panel_choice(EnumProperty, "Descriptor", items=DESCRIPTOR_ITEMS,
+                             default="DEFAULT")
     samples: IntProperty(name="Samples", default=helpers.DETECT_DEFAULTS["samples"], min=10,
                          description="Farthest-point samples, one circle each")
     k: IntProperty(name="Neighbours (k)", default=helpers.DETECT_DEFAULTS["k"], min=3,
@@ -347,7 +361,7 @@ class AXISYM_OT_detect_axis(SupportBand, WorkerOperator, bpy.types.Operator):
             arrays.update(scan.task_arrays(V, F, M, str(i)))
             if len(V) != len(obj.data.vertices):
                 arrays.update(scan.task_arrays(*scan.own_mesh(obj), f"own{i}"))
-            targets.append((obj.session_uid, obj.name, len(obj.data.vertices)))
+            targets.append(scan_identity(obj))
         if not targets:
             self.report({"ERROR"}, problems[0] if problems else "Select a mesh object first")
             return None
@@ -450,7 +464,7 @@ class AXISYM_OT_update_support(SupportBand, WorkerOperator, bpy.types.Operator):
             self.report({"ERROR"}, f"Cannot recompute the support of '{obj.name}': {err}")
             return None
         arrays = scan.task_arrays(*scan.support_mesh(context, obj))
-        uid, name, n_vertices = obj.session_uid, obj.name, len(obj.data.vertices)
+        uid, name, n_vertices = scan_identity(obj)
 
         def apply(context, meta, arrays):
             target, problem = gone_problem(uid, name, n_vertices, "support computation")
@@ -529,20 +543,31 @@ def support_inputs(context, obj, threshold):
     return {**scan.task_arrays(*scan.support_mesh(context, obj)), "mask": mask}, direction, point
 
 
-class AXISYM_OT_repair(NeedsSupport, WorkerOperator, bpy.types.Operator):
+def support_task(operator, context, threshold, doing):
+    """The active scan, the arrays and the axis parameters of a task on its support.
+
+    Returns (obj, arrays, params), or None after reporting why the scan cannot
+    be worked on (`doing` completes "Cannot ... '<name>'", e.g. "repair").
+    """
+    obj = context.active_object
+    try:
+        arrays, direction, point = support_inputs(context, obj, threshold)
+    except ValueError as err:
+        operator.report({"ERROR"}, f"Cannot {doing} '{obj.name}': {err}")
+        return None
+    return obj, arrays, {"axis_direction": direction.tolist(), "axis_point": point.tolist()}
+
+
+class AXISYM_OT_repair(NeedsSupport, PanelSeed, WorkerOperator, bpy.types.Operator):
     """Complete the missing part of the active mesh around its axis, as new objects"""
 
     bl_idname = "axisym.repair"
     bl_label = "Repair"
     bl_options = {"UNDO"}  # noqa: RUF012 (Blender reads a plain set)
 
-    mode: EnumProperty(name="Mode", items=MODE_ITEMS, default="AUTO",
-                       description="Unset: the panel's choice")
-    make_repaired: BoolProperty(name="Repaired object", default=False,
-                                description="Unset: the panel's choice")
-    make_piece: BoolProperty(name="Missing piece", default=False,
-                             description="Unset: the panel's choice")
-    seed: IntProperty(name="Seed", default=0, min=0, description="Unset: the panel's seed")
+    mode: panel_choice(EnumProperty, "Mode", items=MODE_ITEMS, default="AUTO")
+    make_repaired: panel_choice(BoolProperty, "Repaired object", default=False)
+    make_piece: panel_choice(BoolProperty, "Missing piece", default=False)
     support_threshold: FloatProperty(
         name="Support threshold", default=0.5, min=0.0, max=1.0,
         description="Vertices whose support reaches this are symmetric")
@@ -564,19 +589,16 @@ class AXISYM_OT_repair(NeedsSupport, WorkerOperator, bpy.types.Operator):
         description="Add a flat base if the support does not reach the base")
 
     def _gather(self, context):
-        obj = context.active_object
-        try:
-            arrays, direction, point = support_inputs(context, obj, self.support_threshold)
-        except ValueError as err:
-            self.report({"ERROR"}, f"Cannot repair '{obj.name}': {err}")
+        found = support_task(self, context, self.support_threshold, "repair")
+        if found is None:
             return None
+        obj, arrays, params = found
         chosen = from_panel(self, context, ("mode", "make_repaired", "make_piece", "seed"))
         values = {**chosen, **{name: getattr(self, name) for name in
                                ("max_copies", "max_distance", "blend", "segments",
                                 "complete_base")}}
-        params = {"axis_direction": direction.tolist(), "axis_point": point.tolist(),
-                  "repair": helpers.repair_parameters(values)}
-        uid, name, n_vertices = obj.session_uid, obj.name, len(obj.data.vertices)
+        params["repair"] = helpers.repair_parameters(values)
+        uid, name, n_vertices = scan_identity(obj)
         start = time.perf_counter()
 
         def apply(context, meta, arrays):
@@ -636,14 +658,12 @@ class AXISYM_OT_align_upright(NeedsSupport, WorkerOperator, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender reads a plain set)
 
     def _gather(self, context):
-        obj = context.active_object
-        try:
-            arrays, direction, point = support_inputs(context, obj,
-                                                      obj.axisym.support_threshold)
-        except ValueError as err:
-            self.report({"ERROR"}, f"Cannot align '{obj.name}': {err}")
+        found = support_task(self, context, context.active_object.axisym.support_threshold,
+                             "align")
+        if found is None:
             return None
-        uid, name, n_vertices = obj.session_uid, obj.name, len(obj.data.vertices)
+        obj, arrays, params = found
+        uid, name, n_vertices = scan_identity(obj)
         matrix = np.array(obj.matrix_world)
 
         def apply(context, meta, _arrays):
@@ -659,7 +679,6 @@ class AXISYM_OT_align_upright(NeedsSupport, WorkerOperator, bpy.types.Operator):
             return {"FINISHED"}, [("INFO", f"'{target.name}' stands upright (the base found "
                                            f"by its {meta['decided_by']})")]
 
-        params = {"axis_direction": direction.tolist(), "axis_point": point.tolist()}
         return Run("Alignment", "orient", arrays, params, apply,
                    "nothing was changed")
 
@@ -738,16 +757,13 @@ class AXISYM_OT_export_profile(NeedsSupport, bpy.types.Operator, ExportHelper):
                                 description="Add a flat base if the support does not reach it")
 
     def execute(self, context):
-        obj = context.active_object
-        try:
-            arrays, direction, point = support_inputs(context, obj,
-                                                      obj.axisym.support_threshold)
-        except ValueError as err:
-            self.report({"ERROR"}, f"Cannot draw the profile of '{obj.name}': {err}")
+        found = support_task(self, context, context.active_object.axisym.support_threshold,
+                             "draw the profile of")
+        if found is None:
             return {"CANCELLED"}
-        params = {"axis_direction": direction.tolist(), "axis_point": point.tolist(),
-                  "path": self.filepath, "units": self.units, "title": obj.name,
-                  "complete_base": self.complete_base, "seed": settings(context).seed}
+        obj, arrays, params = found
+        params.update(path=self.filepath, units=self.units, title=obj.name,
+                      complete_base=self.complete_base, seed=settings(context).seed)
         name = obj.name
 
         def apply(_context, meta, _arrays):

@@ -5,12 +5,19 @@ import bpy
 from . import scan
 
 
-class AXISYM_PT_axis(bpy.types.Panel):
-    bl_label = "Axis of revolution"
-    bl_idname = "AXISYM_PT_axis"
+class SidebarPanel:
+    """Where AxiSym's panels are: the "AxiSym" tab of the 3D Viewport's sidebar (a mixin).
+
+    A panel's id is its class name (Blender's default when `bl_idname` is unset).
+    """
+
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "AxiSym"
+
+
+class AXISYM_PT_axis(SidebarPanel, bpy.types.Panel):
+    bl_label = "Axis of revolution"
 
     def draw(self, context):
         layout = self.layout
@@ -48,12 +55,8 @@ class AXISYM_PT_axis(bpy.types.Panel):
         layout.operator("axisym.clear", icon="TRASH")
 
 
-class AXISYM_PT_repair(bpy.types.Panel):
+class AXISYM_PT_repair(SidebarPanel, bpy.types.Panel):
     bl_label = "Repair"
-    bl_idname = "AXISYM_PT_repair"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "AxiSym"
 
     def draw(self, context):
         layout = self.layout
