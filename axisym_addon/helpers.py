@@ -3,7 +3,8 @@
 World/local conversion of points and axes, the axis Empty's matrix, the
 support heat map, and the mapping from operator settings to core's
 parameters. Kept apart so that they are tested without Blender, and free of
-core's imports so that enabling the extension stays fast.
+core's imports at import time so that enabling the extension stays fast
+(`axis_matrix` imports numpy-only `core.meshutil` when first called).
 """
 
 from __future__ import annotations
@@ -110,14 +111,12 @@ def axis_matrix(direction, point):
     The matrix is a pure rotation plus translation (unit scale), so the Empty's
     display size alone sets how long the arrow is drawn.
     """
-    z = np.asarray(direction, dtype=float)
-    z = z / np.linalg.norm(z)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
+    from ..core.meshutil import frame_from_direction  # numpy only, imported on first use
+
+    R = frame_from_direction(direction)  # rows x, y (the direction), z; right-handed
     M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, y, z, point
+    # Columns -x, z, y: still right-handed, with the direction as the Empty's local +Z.
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = -R[0], R[2], R[1], point
     return M
 
 

@@ -3,11 +3,39 @@
 Test files import these directly; `conftest.py` holds the pytest fixtures.
 """
 
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+
 import igl
 import numpy as np
 
 from core import synthetic
 from core.meshutil import bounding_box_diagonal, submesh
+
+EXTENSION_PACKAGE = "axisym_extension"
+
+
+def extension_module(name):
+    """A module of the extension, imported as Blender and the worker process import it.
+
+    The repository root is loaded as a package (under `EXTENSION_PACKAGE`), so
+    that the add-on's relative imports of core resolve.
+
+    Parameters
+    ----------
+    name : str
+        Dotted name inside the extension, e.g. "axisym_addon.helpers".
+    """
+    if EXTENSION_PACKAGE not in sys.modules:
+        root = Path(__file__).resolve().parents[1]
+        spec = importlib.util.spec_from_file_location(
+            EXTENSION_PACKAGE, root / "__init__.py", submodule_search_locations=[str(root)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[EXTENSION_PACKAGE] = package
+        spec.loader.exec_module(package)
+    return importlib.import_module(f"{EXTENSION_PACKAGE}.{name}")
 
 
 def box_mesh(size=(1.0, 1.0, 1.0), subdivisions=4):

@@ -2,10 +2,13 @@
 
 import numpy as np
 import pytest
+from helpers import extension_module
 from scipy.spatial.transform import Rotation
 
-from axisym_addon import helpers
 from core.axis import Axis
+
+# The add-on's helpers as the extension imports them (they import core relatively).
+helpers = extension_module("axisym_addon.helpers")
 
 
 def pose(seed):
