@@ -267,11 +267,23 @@ def section_figures(polygon, wall, *, rim, base):
     eps = 1e-7 * max(span, 1e-300)
     levels = np.linspace(lo + eps, hi - eps, LEVELS)
     r_out, r_cav = outline_and_cavity(P, levels)
-    ok = np.isfinite(r_out)
     values, reasons = {"height": span}, {}
     top_band = levels >= hi - wall
-    bottom_band = levels <= lo + wall
+    _rim_and_base_diameters(values, reasons, r_out, r_cav, top_band, levels <= lo + wall,
+                            rim=rim, base=base)
+    neck = _widest_and_neck(values, reasons, levels, r_out, top_band, wall, lo)
+    _wall_thickness(values, reasons, P, levels, r_out, wall, rim=rim, base=base)
+    _volumes(values, reasons, P, levels, r_cav, rim=rim, base=base)
+    return values, reasons, neck
 
+
+# The steps of `section_figures`. Each adds its figures to `values` and, for
+# the figures it cannot measure, a reason to `reasons`. The section is read
+# at the heights `levels` (ascending): `r_out` is the outline's radius there
+# (NaN where the outline is missing), `r_cav` the cavity's; `top_band` and
+# `bottom_band` are the levels within a wall thickness of the top and bottom.
+
+def _rim_and_base_diameters(values, reasons, r_out, r_cav, top_band, bottom_band, *, rim, base):
     if rim:
         values["rim_diameter_outer"] = 2 * float(np.nanmax(r_out[top_band]))
         opening = r_cav[top_band]
@@ -288,24 +300,31 @@ def section_figures(polygon, wall, *, rim, base):
     else:
         reasons["base_diameter"] = "no base present (the section does not reach the axis below)"
 
+
+def _widest_and_neck(values, reasons, levels, r_out, top_band, wall, lo):
+    """The widest point and the neck (heights above `lo`); returns whether a neck was found."""
+    ok = np.isfinite(r_out)
     i_max = int(np.nanargmax(np.where(ok, r_out, -np.inf)))
     values["max_diameter"] = 2 * float(r_out[i_max])
     values["max_diameter_height"] = float(levels[i_max] - lo)
 
     # The neck: a narrowing between the widest point and the top that widens again above.
     above = np.flatnonzero(ok & (levels > levels[i_max]) & ~top_band)
-    neck = False
     if len(above):
         j = above[np.argmin(r_out[above])]
         higher = ok & (levels > levels[j])
         if higher.any() and np.nanmax(r_out[higher]) - r_out[j] > 0.5 * wall:
             values["neck_diameter"] = 2 * float(r_out[j])
             values["neck_diameter_height"] = float(levels[j] - lo)
-            neck = True
-    if not neck:
-        reasons["neck_diameter"] = "no neck: the outline does not narrow below the top"
+            return True
+    reasons["neck_diameter"] = "no neck: the outline does not narrow below the top"
+    return False
 
-    # Wall thickness: from the inner surface of the section to the outer outline.
+
+def _wall_thickness(values, reasons, P, levels, r_out, wall, *, rim, base):
+    """From the inner surface of the section `P` to the outer outline."""
+    ok = np.isfinite(r_out)
+    lo, hi = float(P[:, 1].min()), float(P[:, 1].max())
     step = wall / 20.0
     boundary = _densify(P, step, closed=True)
     outer = np.stack([r_out[ok], levels[ok]], axis=1)
@@ -332,6 +351,9 @@ def section_figures(polygon, wall, *, rim, base):
         reasons["wall_thickness_at_rim"] = "no rim present" if not rim else \
             "no inner surface just below the rim"
 
+
+def _volumes(values, reasons, P, levels, r_cav, *, rim, base):
+    """Capacity and material volume, for a whole profile only (rim and base present)."""
     if rim and base:
         values["capacity"] = float(trapezoid(np.pi * r_cav**2, levels))
         r, h = P[:, 0], P[:, 1]
@@ -341,7 +363,6 @@ def section_figures(polygon, wall, *, rim, base):
         missing = " and ".join(p for p, present in (("rim", rim), ("base", base)) if not present)
         for name in VOLUME_FIGURES:
             reasons[name] = f"the profile is incomplete: no {missing} present"
-    return values, reasons, neck
 
 
 def mesh_eve(U, F, profile_top, profile_bottom, wall, *, rim, base, base_radius=None):
@@ -619,18 +640,7 @@ def measure(V, F, axis: Axis, support_mask=None, *, units="mm", refits=8, rng=No
         raise ValueError("measure needs an Axis (see core.detect.detect_axis)")
     if not isinstance(units, str) or not units.strip():
         raise ValueError("units must be a non-empty name, e.g. mm")
-    n_input = len(np.asarray(V))
-    clean = validate_mesh(V, F)
-    Vc, Fc = clean.V, clean.F
-    mask = None
-    if support_mask is not None:
-        given = np.asarray(support_mask, dtype=bool).ravel()
-        if len(given) != n_input:
-            raise ValueError(f"support_mask has {len(given)} entries but the mesh has "
-                             f"{n_input} vertices")
-        mask = np.zeros(len(Vc), dtype=bool)
-        kept = clean.vertex_map >= 0
-        mask[clean.vertex_map[kept]] = given[kept]
+    Vc, Fc, mask = _clean_mesh_and_mask(V, F, support_mask)
 
     report(progress, 0.0, "orienting")
     section = extract_profile(Vc, Fc, axis, mask, rng=rng, n_samples=max(n_samples // 2, 20_000))
@@ -638,28 +648,69 @@ def measure(V, F, axis: Axis, support_mask=None, *, units="mm", refits=8, rng=No
     reader = _Reader(Vc, Fc, mask, orientation.up, n_samples)
     report(progress, 0.05, "reading the profile")
     values, reasons, neck, rim, base, profile, _, fit_sd = reader.read(axis, rng)
-
     fits = []
     if refits > 0:
-        diag, _ = mesh_scale(Vc)
-        normals = vertex_normals(Vc, Fc)
-        area = vertex_areas(Vc, Fc)
-        support = area if mask is None else area * mask
-        label, n_patches = _patches(Vc, support, PATCHES, rng)
-        refit_reader = _Reader(Vc, Fc, mask, orientation.up, max(n_samples // 2, 20_000))
-        inner = sub_progress(progress, 0.15, 1.0)
-        for k in range(refits):
-            report(inner, k / refits, f"refit {k + 1} of {refits}")
-            weight = rng.poisson(1.0, n_patches)[label] * support
-            refit = refine_axis(Vc, normals, axis, weight, scale=diag, rng=rng)
-            try:
-                fits.append(refit_reader.read(refit, rng, rim=rim, base=base)[0])
-            except ValueError:
-                continue  # a resampled support too thin for a profile: that refit says nothing
+        fits = _refit_values(Vc, Fc, mask, axis, orientation.up, refits, n_samples, rng,
+                             sub_progress(progress, 0.15, 1.0), rim=rim, base=base)
     report(progress, 1.0, "done")
 
-    length, (vol_name, vol_factor) = units, volume_unit(units)
-    floors = resolution_floors(values, profile.pixel)
+    figures = _figures(values, fits, fit_sd, resolution_floors(values, profile.pixel), units,
+                       whole_vessel=bool(rim and base))
+    body = _has_body(profile, rim, base)
+    parts = [p for p, present in (("rim", rim), ("neck", neck), ("body", body), ("base", base))
+             if present]
+    notes = list(profile.notes)
+    notes.append(f"up decided by the {orientation.decided_by}")
+    if refits > 0 and len(fits) < refits:
+        notes.append(f"{refits - len(fits)} of {refits} refits gave no profile")
+    return Measurements(figures=figures, reasons=reasons, parts=parts, orientation=orientation,
+                        units=units, profile=profile, refits=len(fits),
+                        notes=notes)
+
+
+def _clean_mesh_and_mask(V, F, support_mask):
+    """The validated mesh (Vc, Fc) and the support mask carried onto it (or None)."""
+    n_input = len(np.asarray(V))
+    clean = validate_mesh(V, F)
+    if support_mask is None:
+        return clean.V, clean.F, None
+    given = np.asarray(support_mask, dtype=bool).ravel()
+    if len(given) != n_input:
+        raise ValueError(f"support_mask has {len(given)} entries but the mesh has "
+                         f"{n_input} vertices")
+    mask = np.zeros(len(clean.V), dtype=bool)
+    kept = clean.vertex_map >= 0
+    mask[clean.vertex_map[kept]] = given[kept]
+    return clean.V, clean.F, mask
+
+
+def _refit_values(Vc, Fc, mask, axis, up, refits, n_samples, rng, progress, *, rim, base):
+    """The section figures read about `refits` axes refitted on patch-resampled support.
+
+    Returns a list of dicts like `section_figures`'s values, one per refit
+    that gave a profile.
+    """
+    diag, _ = mesh_scale(Vc)
+    normals = vertex_normals(Vc, Fc)
+    area = vertex_areas(Vc, Fc)
+    support = area if mask is None else area * mask
+    label, n_patches = _patches(Vc, support, PATCHES, rng)
+    refit_reader = _Reader(Vc, Fc, mask, up, max(n_samples // 2, 20_000))
+    fits = []
+    for k in range(refits):
+        report(progress, k / refits, f"refit {k + 1} of {refits}")
+        weight = rng.poisson(1.0, n_patches)[label] * support
+        refit = refine_axis(Vc, normals, axis, weight, scale=diag, rng=rng)
+        try:
+            fits.append(refit_reader.read(refit, rng, rim=rim, base=base)[0])
+        except ValueError:
+            continue  # a resampled support too thin for a profile: that refit says nothing
+    return fits
+
+
+def _figures(values, fits, fit_sd, floors, units, *, whole_vessel):
+    """Each measured value with its +/- (refit spread and profile fit, at least `floors`)."""
+    vol_name, vol_factor = volume_unit(units)
     figures = {}
     for name, value in values.items():
         if name.endswith("_height"):
@@ -676,23 +727,14 @@ def measure(V, F, axis: Axis, support_mask=None, *, units="mm", refits=8, rng=No
         if name in ("max_diameter", "neck_diameter"):
             extra["height"] = values[f"{name}_height"]
         if name == "height":
-            extra["whole_vessel"] = bool(rim and base)
+            extra["whole_vessel"] = whole_vessel
         if name in VOLUME_FIGURES:
             figures[name] = Figure(value * vol_factor, plusminus * vol_factor, vol_name)
         elif name in SHARE_FIGURES:
             figures[name] = Figure(value, plusminus, "share")
         else:
-            figures[name] = Figure(value, plusminus, length, extra)
-    body = _has_body(profile, rim, base)
-    parts = [p for p, present in (("rim", rim), ("neck", neck), ("body", body), ("base", base))
-             if present]
-    notes = list(profile.notes)
-    notes.append(f"up decided by the {orientation.decided_by}")
-    if refits > 0 and len(fits) < refits:
-        notes.append(f"{refits - len(fits)} of {refits} refits gave no profile")
-    return Measurements(figures=figures, reasons=reasons, parts=parts, orientation=orientation,
-                        units=units, profile=profile, refits=len(fits),
-                        notes=notes)
+            figures[name] = Figure(value, plusminus, units, extra)
+    return figures
 
 
 def resolution_floors(values, pixel):

@@ -60,6 +60,77 @@ def _text_elements(labels, title, total_width):
     return text
 
 
+class _Page:
+    """Where the base drawing puts a point (r, h) of the section, in the page's user units.
+
+    Parameters
+    ----------
+    P : (k, 2) float
+        The section (r, h).
+    room_top : float
+        Space above the base drawing (dimension lines and the title).
+    """
+
+    def __init__(self, P, room_top):
+        self.r_max = float(P[:, 0].max())
+        self.h_lo, self.h_hi = float(P[:, 1].min()), float(P[:, 1].max())
+        self.k = DRAWING_SIZE / max(2 * self.r_max, self.h_hi - self.h_lo)
+        self.cx = ROOM_LEFT + MARGIN + self.r_max * self.k
+        self.top = room_top + MARGIN
+        self.stroke = max(1.0, DRAWING_SIZE / 400)
+
+    def x(self, r):
+        return self.cx + r * self.k
+
+    def y(self, h):
+        return self.top + (self.h_hi - h) * self.k
+
+
+# One dimension each: (SVG lines, labels as (x, y, anchor, words)).
+
+def _rim_dimension(page, rim):
+    yy = page.y(page.h_hi) - 18
+    half = rim.value / 2
+    return ([_arrow_line(page.x(-half), yy, page.x(half), yy, page.stroke)],
+            [(page.cx, yy - 5, "middle", _label(rim, "rim \u2300 "))])
+
+
+def _widest_dimension(page, widest):
+    yy = page.y(page.h_hi) - 48
+    half = widest.value / 2
+    at = page.y(widest.extra["height"] + page.h_lo)
+    lines = [_arrow_line(page.x(-half), yy, page.x(half), yy, page.stroke)]
+    for side in (-half, half):
+        lines.append(f'<line x1="{page.x(side):.2f}" y1="{yy:.2f}" x2="{page.x(side):.2f}" '
+                     f'y2="{at:.2f}" stroke-width="{page.stroke / 3:.2f}" '
+                     f'stroke-dasharray="3,3"/>')
+    return lines, [(page.cx, yy - 5, "middle", _label(widest, "max \u2300 "))]
+
+
+def _height_dimension(page, tall):
+    xx = page.x(-page.r_max) - 30
+    bottom, top = page.y(page.h_lo), page.y(page.h_hi)
+    return ([_arrow_line(xx, bottom, xx, top, page.stroke)],
+            [(xx - 8, (bottom + top) / 2, "middle rotate", _label(tall, "H "))])
+
+
+def _wall_dimension(page, P, wall):
+    """Across the wall at mid-height of the section, where it has an inside (else nothing)."""
+    heights = np.linspace(page.h_lo, page.h_hi, 201)[1:-1]
+    r_out, r_cav = outline_and_cavity(P, heights)
+    usable = np.flatnonzero(r_cav > 0)
+    if not len(usable):
+        return [], []
+    i = usable[np.argmin(np.abs(heights[usable] - 0.5 * (page.h_lo + page.h_hi)))]
+    yy = page.y(heights[i])
+    x, stroke = page.x, page.stroke
+    # White across the black section, so that it shows.
+    lines = [f'<g stroke="white">{_arrow_line(x(r_cav[i]), yy, x(r_out[i]), yy, stroke / 2)}</g>',
+             f'<line x1="{x(r_out[i]):.2f}" y1="{yy:.2f}" x2="{x(page.r_max) + 12:.2f}" '
+             f'y2="{yy:.2f}" stroke-width="{stroke / 3:.2f}"/>']
+    return lines, [(x(page.r_max) + 16, yy + 4, "start", _label(wall, "wall "))]
+
+
 def measurement_svg(result: Measurements, *, title=None):
     """The annotated profile drawing of a measured piece.
 
@@ -83,63 +154,22 @@ def measurement_svg(result: Measurements, *, title=None):
     width, height = float(match.group(1)), float(match.group(2))
     inner = base[opening.end():base.rindex("</svg>")]
 
-    # The base drawing's own mapping from (r, h) to its user units.
     P = np.asarray(profile.polygon, dtype=float)
-    r_max = float(P[:, 0].max())
-    h_lo, h_hi = float(P[:, 1].min()), float(P[:, 1].max())
-    k = DRAWING_SIZE / max(2 * r_max, h_hi - h_lo)
     room_top = ROOM_TOP + (TITLE_SPACE if title else 0.0)
-    cx = ROOM_LEFT + MARGIN + r_max * k
-    top = room_top + MARGIN
-
-    def x(r):
-        return cx + r * k
-
-    def y(h):
-        return top + (h_hi - h) * k
-
-    stroke = max(1.0, DRAWING_SIZE / 400)
+    page = _Page(P, room_top)
     lines, labels = [], []
-    figures = result.figures
-    rim = figures.get("rim_diameter_outer")
-    if rim is not None:
-        yy = y(h_hi) - 18
-        half = rim.value / 2
-        lines.append(_arrow_line(x(-half), yy, x(half), yy, stroke))
-        labels.append((cx, yy - 5, "middle", _label(rim, "rim \u2300 ")))
-    widest = figures.get("max_diameter")
-    if widest is not None:
-        yy = y(h_hi) - 48
-        half = widest.value / 2
-        at = y(widest.extra["height"] + h_lo)
-        lines.append(_arrow_line(x(-half), yy, x(half), yy, stroke))
-        for side in (-half, half):
-            lines.append(f'<line x1="{x(side):.2f}" y1="{yy:.2f}" x2="{x(side):.2f}" '
-                         f'y2="{at:.2f}" stroke-width="{stroke / 3:.2f}" '
-                         f'stroke-dasharray="3,3"/>')
-        labels.append((cx, yy - 5, "middle", _label(widest, "max \u2300 ")))
-    tall = figures.get("height")
-    if tall is not None:
-        xx = x(-r_max) - 30
-        lines.append(_arrow_line(xx, y(h_lo), xx, y(h_hi), stroke))
-        labels.append((xx - 8, (y(h_lo) + y(h_hi)) / 2, "middle rotate", _label(tall, "H ")))
-    wall = figures.get("wall_thickness_median")
-    if wall is not None:
-        # Across the wall at mid-height of the section, where it has an inside.
-        heights = np.linspace(h_lo, h_hi, 201)[1:-1]
-        r_out, r_cav = outline_and_cavity(P, heights)
-        usable = np.flatnonzero(r_cav > 0)
-        if len(usable):
-            i = usable[np.argmin(np.abs(heights[usable] - 0.5 * (h_lo + h_hi)))]
-            yy = y(heights[i])
-            # White across the black section, so that it shows.
-            lines.append(f'<g stroke="white">'
-                         f'{_arrow_line(x(r_cav[i]), yy, x(r_out[i]), yy, stroke / 2)}</g>')
-            lines.append(f'<line x1="{x(r_out[i]):.2f}" y1="{yy:.2f}" '
-                         f'x2="{x(r_max) + 12:.2f}" y2="{yy:.2f}" '
-                         f'stroke-width="{stroke / 3:.2f}"/>')
-            labels.append((x(r_max) + 16, yy + 4, "start", _label(wall, "wall ")))
+    for name, dimension in (("rim_diameter_outer", _rim_dimension),
+                            ("max_diameter", _widest_dimension),
+                            ("height", _height_dimension),
+                            ("wall_thickness_median",
+                             lambda page, figure: _wall_dimension(page, P, figure))):
+        figure = result.figures.get(name)
+        if figure is not None:
+            new_lines, new_labels = dimension(page, figure)
+            lines += new_lines
+            labels += new_labels
 
+    stroke = page.stroke
     text = _text_elements(labels, title, width + ROOM_LEFT + ROOM_RIGHT)
     total_w, total_h = width + ROOM_LEFT + ROOM_RIGHT, height + room_top
     return "\n".join([

@@ -223,15 +223,21 @@ def _plural(word, count):
 
 
 def _read_ply(path, notes):
-    import plyfile
-
     size = path.stat().st_size
     with open(path, "rb") as handle:
         fmt, elements, start = _ply_header(handle.read(_HEADER_LIMIT))
-    names = [name for name, _, _ in elements]
-    if "vertex" not in names:
+    _ply_check_sizes(fmt, elements, size - start)
+    face_list = _ply_face_list(elements)
+    V, polygons, end = _ply_read_data(path, fmt, elements, start, face_list)
+    if end is not None and size > end:
+        notes.append(f"ignored {size - end} bytes after the last element")
+    return V, polygons
+
+
+def _ply_check_sizes(fmt, elements, room):
+    """Raise unless the `room` bytes after the header can hold what the header announces."""
+    if "vertex" not in [name for name, _, _ in elements]:
         raise MeshFileError("no 'vertex' element in the header")
-    room = size - start
     need = 0
     for i, (name, count, properties) in enumerate(elements):
         per = _ply_min_bytes(fmt, properties)
@@ -244,17 +250,33 @@ def _read_ply(path, notes):
             announced = ", ".join(f"{c} {_plural(n, c)}" for n, c, _ in elements[:i + 1])
             raise MeshFileError(f"truncated or lying header: {announced} announced need at "
                                 f"least {need} bytes, but {room} follow the header")
-    vertex = dict(elements[names.index("vertex")][2])
-    missing = [axis for axis in "xyz" if axis not in vertex]
+
+
+def _ply_face_list(elements):
+    """The name of the faces' index list (None without faces); raise if a part is missing."""
+    properties = {name: props for name, _, props in elements}
+    missing = [axis for axis in "xyz" if axis not in dict(properties["vertex"])]
     if missing:
         raise MeshFileError(f"the vertices have no {', '.join(missing)} coordinate")
+    if "face" not in properties:
+        return None
     face_list = None
-    if "face" in names:
-        for prop, kind in elements[names.index("face")][2]:
-            if isinstance(kind, tuple) and prop in ("vertex_indices", "vertex_index"):
-                face_list = prop
-        if face_list is None:
-            raise MeshFileError("the faces have no 'vertex_indices' list")
+    for prop, kind in properties["face"]:
+        if isinstance(kind, tuple) and prop in ("vertex_indices", "vertex_index"):
+            face_list = prop
+    if face_list is None:
+        raise MeshFileError("the faces have no 'vertex_indices' list")
+    return face_list
+
+
+def _ply_read_data(path, fmt, elements, start, face_list):
+    """(V (n, 3) float, polygons, end offset or None for ASCII) of a checked PLY file.
+
+    Triangles are read as fixed-length lists first (fast); mixed polygons go
+    to the direct binary reader where the layout allows, else to plyfile's
+    general reader. plyfile's errors become one-line `MeshFileError`s.
+    """
+    import plyfile
 
     def load(known):
         with open(path, "rb") as handle:
@@ -262,8 +284,9 @@ def _read_ply(path, notes):
             # (an ASCII read wraps and closes the handle: no position to ask)
             return data, None if fmt == "ascii" else handle.tell()
 
-    fast = {"face": {prop: 3 for prop, kind in elements[names.index("face")][2]
-                     if isinstance(kind, tuple)}} if face_list else {}
+    faces = {name: props for name, _, props in elements}.get("face", [])
+    fast = {"face": {prop: 3 for prop, kind in faces if isinstance(kind, tuple)}} \
+        if face_list else {}
     try:
         try:
             data, end = load(fast)
@@ -275,9 +298,7 @@ def _read_ply(path, notes):
             direct = _ply_binary_polygons(path, fmt, elements, start, face_list)
             if direct is not None:
                 V, polygons, end = direct
-                if size > end:
-                    notes.append(f"ignored {size - end} bytes after the last element")
-                return _finite(V), polygons
+                return _finite(V), polygons, end
             data, end = load({})
     except plyfile.PlyElementParseError as err:
         count = err.element.count if err.element is not None else 0
@@ -291,21 +312,22 @@ def _read_ply(path, notes):
         raise MeshFileError(f"damaged file: {err}") from None
     except (ValueError, OverflowError, TypeError) as err:
         raise MeshFileError(f"damaged data: {err}") from None
+    return (*_ply_arrays(data, face_list), end)
+
+
+def _ply_arrays(data, face_list):
+    """(V (n, 3) float, polygons) from what plyfile read."""
     vertices = data["vertex"].data
     V = _finite(np.column_stack([vertices[axis].astype(float) for axis in "xyz"])
                 if len(vertices) else np.zeros((0, 3)))
-    polygons = []
-    if face_list is not None:
-        column = data["face"].data[face_list]
-        if len(column) == 0:
-            polygons = []
-        elif column.dtype != object:  # the fixed-length (mmap) read: (m, 3)
-            polygons = [(None, np.asarray(column).reshape(len(column), -1))]
-        else:
-            polygons = _group_by_length([list(f) for f in column])
-    if end is not None and size > end:
-        notes.append(f"ignored {size - end} bytes after the last element")
-    return V, polygons
+    if face_list is None:
+        return V, []
+    column = data["face"].data[face_list]
+    if len(column) == 0:
+        return V, []
+    if column.dtype != object:  # the fixed-length (mmap) read: (m, 3)
+        return V, [(None, np.asarray(column).reshape(len(column), -1))]
+    return V, _group_by_length([list(f) for f in column])
 
 
 def _ply_binary_polygons(path, fmt, elements, start, face_list):
