@@ -7,8 +7,8 @@ matrix ``L`` (positive semi-definite here) and the Voronoi mass matrix ``M``
 shift-invert mode around a slightly negative shift, so the factorised matrix
 ``L - sigma M`` is positive definite even though ``L`` is singular.
 
-Eigenpairs cost grows fast with the mesh and with ``k`` (about 30-45 s for
-k = 300 at 50k vertices on two cores), so `ProxyMesh` offers the
+Eigenpairs cost grows fast with the mesh and with ``k`` (the HKS and WKS
+times in ``benchmarks/results/descriptor_matching.md``), so `ProxyMesh` offers the
 interactive alternative: decimate to a few thousand vertices, compute there,
 and carry per-vertex functions back to the full mesh by barycentric
 interpolation on the closest proxy triangle.
@@ -26,8 +26,8 @@ from .errors import AnalysisError
 from .meshutil import face_areas, submesh
 from .validate import degenerate_faces
 
-# fast-simplification's gentlest schedule: its default (7) leaves eigenvalue
-# errors of several per cent on large reductions, 3 about 0.3 %.
+# fast-simplification's gentlest schedule: its default (7) leaves several times
+# larger eigenvalue errors on large reductions (benchmarks/results/descriptor_matching.md).
 SIMPLIFICATION_AGGRESSIVENESS = 3
 # Cotangent weights are clamped to this magnitude (angles within about 0.006
 # degrees of 0 or 180): a sliver that survives validation must not put 1e10
@@ -249,11 +249,9 @@ class ProxyMesh:
 
     Decimation is quadric edge collapse by fast-simplification at a gentle
     aggressiveness rather than libigl's `igl.decimate` (shortest edge
-    first). Measured on a 200k-vertex vase reduced to 5k
-    (benchmarks/results/descriptor_matching.md): fast-simplification is about
-    3.5 times faster than libigl (0.6 s against 2.2 s, locating the input
-    vertices included) with 0.3 % median error of the first 39 non-zero
-    eigenvalues against 1.1 %; neither folded a face.
+    first): on a 200k-vertex vase reduced to 5k it is faster and keeps the
+    low eigenvalues closer, folding no face (the figures are in
+    ``benchmarks/results/descriptor_matching.md``).
 
     Parameters
     ----------
