@@ -17,7 +17,7 @@ from pathlib import Path
 
 import bpy
 import numpy as np
-from mathutils import Matrix, Vector
+from mathutils import Matrix
 from render_picture import ROOT, render, set_up_camera_and_light
 from render_repair_picture import clay_material
 
@@ -65,15 +65,8 @@ def main():
     add_mesh("bottle_fill", *result.fill, colour_material("fill", (0.62, 0.25, 0.12)), stand)
     add_mesh("bottle_piece", *result.piece, colour_material("piece", (0.15, 0.45, 0.42)),
              Matrix.Translation((0.55 * diag, 0.3 * diag, 0.0)) @ stand)
-    set_up_camera_and_light(original)
-    camera = bpy.context.scene.camera
-    target = bpy.data.objects["target"]
-    target.location += Vector((0.28 * diag, 0.0, 0.0))
-    camera.location += Vector((0.28 * diag, 0.0, 0.0))
-    camera.location = target.location + (camera.location - target.location) * 1.25
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    render(args.output.resolve(), args.samples, args.size)
-    print(f"wrote {args.output}")
+    set_up_camera_and_light(original, shift=(0.28 * diag, 0.0, 0.0), zoom=1.25)
+    render(args.output, args.samples, args.size)
     for note in result.notes:
         print(" ", note)
 

@@ -87,15 +87,17 @@ def add_axis_arrow(empty, length, radius):
         part.data.materials.append(mat)
 
 
-def set_up_camera_and_light(obj):
+def set_up_camera_and_light(obj, shift=(0.0, 0.0, 0.0), zoom=1.0):
+    """Camera aimed at `obj`'s box centre moved by `shift`, `zoom` times farther; sun, world."""
     corners = [obj.matrix_world @ Vector(c) for c in obj.bound_box]
     centre = sum(corners, Vector()) / 8
     diag = (corners[6] - corners[0]).length
     target = bpy.data.objects.new("target", None)
-    target.location = centre
+    target.location = centre + Vector(shift)
     bpy.context.scene.collection.objects.link(target)
     cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
-    cam.location = centre + Vector((0.55, -1.6, 0.6)).normalized() * 1.55 * diag
+    cam.location = target.location + (Vector((0.55, -1.6, 0.6)).normalized() * 1.55 * diag
+                                      * zoom)
     cam.data.lens = 50
     cam.constraints.new("TRACK_TO").target = target
     bpy.context.scene.collection.objects.link(cam)
@@ -112,6 +114,8 @@ def set_up_camera_and_light(obj):
 
 
 def render(path, samples, size):
+    """Render the scene with Cycles to the PNG `path` (its folder made if missing)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     scene = bpy.context.scene
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
@@ -123,8 +127,9 @@ def render(path, samples, size):
     scene.render.threads = 2
     scene.view_settings.view_transform = "Standard"
     scene.render.image_settings.file_format = "PNG"
-    scene.render.filepath = str(path)
+    scene.render.filepath = str(path.resolve())
     bpy.ops.render.render(write_still=True)
+    print(f"wrote {path}")
 
 
 def main():
@@ -151,9 +156,7 @@ def main():
         diag = (corners[6] - corners[0]).length
         add_axis_arrow(empty, 1.1 * diag, 0.004 * diag)
         set_up_camera_and_light(obj)
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        render(args.output.resolve(), args.samples, args.size)
-        print(f"wrote {args.output}")
+        render(args.output, args.samples, args.size)
     finally:
         addon.unregister()
 

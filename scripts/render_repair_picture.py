@@ -60,15 +60,8 @@ def main():
         for part in (obj, fill):
             part.matrix_world = turn @ part.matrix_world
         piece.matrix_world = Matrix.Translation((0.6 * diag, 0.3 * diag, 0.0)) @ turn
-        set_up_camera_and_light(obj)
-        camera = bpy.context.scene.camera
-        target = bpy.data.objects["target"]
-        target.location += Vector((0.3 * diag, 0.0, 0.0))
-        camera.location += Vector((0.3 * diag, 0.0, 0.0))
-        camera.location = target.location + (camera.location - target.location) * 1.2
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        render(args.output.resolve(), args.samples, args.size)
-        print(f"wrote {args.output}")
+        set_up_camera_and_light(obj, shift=(0.3 * diag, 0.0, 0.0), zoom=1.2)
+        render(args.output, args.samples, args.size)
     finally:
         addon.unregister()
 
