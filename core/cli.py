@@ -286,7 +286,6 @@ def _load_support(path, n_vertices):
 
 
 def run_repair(args):
-    from .profile_svg import profile_svg
     from .repair import repair
 
     if args.support_npy is not None and args.axis_json is None:
@@ -300,24 +299,7 @@ def run_repair(args):
                           ("--support-npy", args.support_npy)],
                   overwrite_input=args.force_overwrite_input)
     V, F, notes = _read_input_mesh(args.mesh)
-    progress = _progress(args.quiet)
-    if args.axis_json is not None:
-        axis, reason, support = _axis_from_json(args.axis_json)
-        if axis is not None and args.support_npy is not None:
-            mask = _load_support(args.support_npy, len(V)) >= support["threshold"]
-        elif axis is not None:
-            from .support import symmetric_support
-
-            with _about(args.mesh):
-                mask = symmetric_support(V, axis, F=F, **support).mask
-    else:
-        from .detect import detect_axis
-        from .progress import sub_progress
-
-        with _about(args.mesh):
-            found = detect_axis(V, F, rng=args.seed, progress=sub_progress(progress, 0.0, 0.3))
-        axis, reason, mask = found.axis, found.reason, found.support_mask
-        progress = sub_progress(progress, 0.3, 1.0)
+    axis, reason, mask, progress = _axis_and_support(args, V, F, _progress(args.quiet))
     if axis is None:
         print(f"no axis: {reason}; nothing repaired, no file written", file=sys.stderr)
         return EXIT_OK
@@ -328,6 +310,48 @@ def run_repair(args):
                         want_profile=args.profile_svg is not None, rng=args.seed,
                         stitch={"auto": "auto", "always": True, "never": False}[args.stitch],
                         progress=progress)
+    summary, skipped, written = _write_repair(args, result, notes)
+    if not args.quiet:
+        for line in skipped:
+            print(line, file=sys.stderr)
+        fill = summary["meshes"]["fill"]
+        line = f"{args.mode} repair: fill of {fill['faces'] if fill else 0} triangles"
+        if result.coverage is not None:
+            line += f", coverage {result.coverage[0]:.0%} -> {result.coverage[1]:.0%}"
+        print(f"{line}, {result.timings['total']:.1f} s; wrote "
+              f"{', '.join(str(p) for p in written)}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _axis_and_support(args, V, F, progress):
+    """The axis, why there is none, and the support mask for `repair`: given or detected.
+
+    Returns (axis, reason, mask, progress), the progress narrowed to what is left
+    for the repair after a detection.
+    """
+    if args.axis_json is not None:
+        axis, reason, support = _axis_from_json(args.axis_json)
+        mask = None
+        if axis is not None and args.support_npy is not None:
+            mask = _load_support(args.support_npy, len(V)) >= support["threshold"]
+        elif axis is not None:
+            from .support import symmetric_support
+
+            with _about(args.mesh):
+                mask = symmetric_support(V, axis, F=F, **support).mask
+        return axis, reason, mask, progress
+    from .detect import detect_axis
+    from .progress import sub_progress
+
+    with _about(args.mesh):
+        found = detect_axis(V, F, rng=args.seed, progress=sub_progress(progress, 0.0, 0.3))
+    return found.axis, found.reason, found.support_mask, sub_progress(progress, 0.3, 1.0)
+
+
+def _write_repair(args, result, notes):
+    """Write the asked-for outputs of a repair, all or none: (summary, skipped, written)."""
+    from .profile_svg import profile_svg
+
     skipped = []
     with OutputSet() as out:
         out.mesh(args.out, *(result.stitched or result.repaired))
@@ -348,16 +372,7 @@ def run_repair(args):
         summary = _with_notes(result.summary(), notes, skipped)
         if args.json is not None:
             out.json(args.json, summary)
-    if not args.quiet:
-        for line in skipped:
-            print(line, file=sys.stderr)
-        fill = summary["meshes"]["fill"]
-        line = f"{args.mode} repair: fill of {fill['faces'] if fill else 0} triangles"
-        if result.coverage is not None:
-            line += f", coverage {result.coverage[0]:.0%} -> {result.coverage[1]:.0%}"
-        print(f"{line}, {result.timings['total']:.1f} s; wrote "
-              f"{', '.join(str(p) for p in out.written)}", file=sys.stderr)
-    return EXIT_OK
+    return summary, skipped, out.written
 
 
 def main(argv=None):

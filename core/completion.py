@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .meshutil import occupancy
+from .meshutil import bounding_box_diagonal, occupancy
 from .progress import report
 from .validate import validate_mesh, validate_points
 
@@ -53,7 +53,7 @@ class CompletionReference:
         self.rng = np.random.default_rng(rng)
         self.n_points = int(n_points)
         lo, hi = clean.V.min(axis=0), clean.V.max(axis=0)
-        pad = padding * np.linalg.norm(hi - lo)
+        pad = padding * bounding_box_diagonal(clean.V)
         self.lo, self.hi = lo - pad, hi + pad
         self.points, self.cell_volume = stratified_points(self.lo, self.hi, self.n_points, self.rng)
         self.inside = occupancy(clean.V, clean.F, self.points)

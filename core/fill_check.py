@@ -13,7 +13,7 @@ import igl
 import numpy as np
 
 from .axis import frame_from_axis
-from .repair_revolve import submesh
+from .meshutil import submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
@@ -214,7 +214,7 @@ def drop_small_parts(V, F, keep, min_faces=MIN_PART_FACES):
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     _, component = igl.facet_components(F)
     size = np.bincount(component)
-    return submesh(V, F[size[component] >= min_faces])
+    return submesh(V, F, size[component] >= min_faces)[:2]
 
 
 def describe_failures(counts, what):

@@ -207,3 +207,90 @@ def boundary_edge_faces(F, n):
         opposite = np.sort(F[:, [(k + 1) % 3, (k + 2) % 3]], axis=1) @ np.array([n, 1])
         out[:, k] = np.isin(opposite, boundary_keys)
     return out
+
+
+# Helpers of the repair side: watertightness, and input-vertex values on the cleaned mesh.
+
+
+def is_watertight(F):
+    """True if every edge of `F` (m, 3) int has exactly two faces, used in opposite directions.
+
+    An empty face array is not watertight.
+    """
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    if len(F) == 0:
+        return False
+    half = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    directed = np.unique(half, axis=0, return_counts=True)[1]
+    if (directed != 1).any():
+        return False
+    undirected = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)[1]
+    return bool((undirected == 2).all())
+
+
+def values_on_clean(values, vertex_map, n_clean):
+    """Carry per-input-vertex values onto the cleaned mesh: the largest of those merged.
+
+    Cleaning merges coincident input vertices and drops unused ones
+    (`core.validate.CleanMesh.vertex_map`). Each cleaned vertex takes the
+    largest value of the input vertices merged into it, so that a boolean
+    mask marks a cleaned vertex if any of its input vertices is marked.
+
+    Parameters
+    ----------
+    values : (n_input,) bool or float
+        One value per input vertex.
+    vertex_map : (n_input,) int
+        The cleaned index of each input vertex, -1 where it was dropped.
+    n_clean : int
+        Number of cleaned vertices; each has at least one input vertex.
+
+    Returns
+    -------
+    (n_clean,) array of the dtype of `values`
+    """
+    values = np.asarray(values)
+    vertex_map = np.asarray(vertex_map, dtype=np.int64)
+    if values.shape != vertex_map.shape:
+        raise ValueError(f"one value per input vertex is needed ({len(vertex_map)}); "
+                         f"got shape {values.shape}")
+    kept = vertex_map >= 0
+    if values.dtype == bool:
+        out = np.zeros(n_clean, dtype=bool)
+        out[vertex_map[kept & values]] = True
+        return out
+    out = np.full(n_clean, -np.inf)
+    np.maximum.at(out, vertex_map[kept], values[kept])
+    return out.astype(values.dtype)
+
+
+def support_on_clean(support_mask, vertex_map, n_clean):
+    """A support mask on the input vertices, checked and carried onto the cleaned mesh.
+
+    Parameters
+    ----------
+    support_mask : (n_input,) bool or 0/1
+    vertex_map : (n_input,) int
+        The cleaned index of each input vertex, -1 where it was dropped.
+    n_clean : int
+        Number of cleaned vertices.
+
+    Returns
+    -------
+    (n_clean,) bool
+        True where any input vertex merged into the cleaned one is marked.
+
+    Raises
+    ------
+    ValueError
+        A mask of the wrong shape, or one that is neither boolean nor 0/1.
+    """
+    mask = np.asarray(support_mask)
+    if mask.shape != np.shape(vertex_map):
+        raise ValueError(f"the support mask must hold one value per vertex ({len(vertex_map)}); "
+                         f"got shape {mask.shape}")
+    if mask.dtype != bool:
+        if not np.isin(mask, (0, 1)).all():
+            raise ValueError("the support mask must be boolean (or 0/1)")
+        mask = mask.astype(bool)
+    return values_on_clean(mask, vertex_map, n_clean)

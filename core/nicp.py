@@ -49,7 +49,7 @@ import scipy.sparse.linalg as sla
 
 from .meshutil import boundary_edge_faces, bounding_box_diagonal
 from .progress import report
-from .validate import validate_mesh, validate_points
+from .validate import validate_points, validated_mesh
 
 DEFAULT_STIFFNESS = (2.0, 5.0 / 3.0, 4.0 / 3.0, 1.0)
 SOLVERS = ("cg", "direct")
@@ -200,6 +200,10 @@ class NonRigidICP:
         How the normal equations are solved: preconditioned conjugate
         gradients (fast, the default) or an exact sparse LU factorisation at
         every inner iteration (the slow reference).
+    validated : bool
+        Both meshes came out of `core.validate.validate_mesh` (or are built
+        from such meshes: sub-meshes, rigid copies, earlier blends): they are
+        used as they are, not validated again.
     """
 
     def __init__(
@@ -220,10 +224,11 @@ class NonRigidICP:
         max_inner=10,
         cg_rtol=1e-3,
         solver="cg",
+        validated=False,
     ):
         t0 = time.perf_counter()
-        source = validate_mesh(source_V, source_F)
-        target = validate_mesh(target_V, target_F)
+        source = validated_mesh(source_V, source_F, validated)
+        target = validated_mesh(target_V, target_F, validated)
         _check_options(gamma=gamma, stiffness_length=stiffness_length,
                        max_distance=max_distance, tol=tol, max_normal_angle=max_normal_angle,
                        max_inner=max_inner, solver=solver)

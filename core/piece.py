@@ -21,10 +21,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .completion import occupancy
+from .meshutil import bounding_box_diagonal, is_watertight, occupancy, signed_volume
 from .progress import report
-from .repair_revolve import is_watertight, signed_volume
-from .validate import validate_mesh
+from .validate import validated_mesh
 
 
 def solid_thickness(V, F):
@@ -43,6 +42,7 @@ def missing_piece(
     tolerance=None,
     min_volume=None,
     progress=None,
+    validated=False,
 ):
     """The part of a completed solid that the original does not have, as a closed mesh.
 
@@ -69,6 +69,9 @@ def missing_piece(
         solid's volume, and never below 30 voxels.
     progress : callable, optional
         `progress(fraction, message)`; may raise `core.progress.Cancelled`.
+    validated : bool
+        Both meshes came out of `core.validate.validate_mesh` (or are built
+        from meshes that did): they are used as they are.
 
     Returns
     -------
@@ -82,12 +85,33 @@ def missing_piece(
     ValueError
         Bad meshes, or a piece that could not be made watertight.
     """
-    solid = validate_mesh(solid_V, solid_F)
-    original = validate_mesh(original_V, original_F)
+    solid = validated_mesh(solid_V, solid_F, validated)
+    original = validated_mesh(original_V, original_F, validated)
     SV, SF = solid.V, solid.F
-    lo, hi = SV.min(axis=0), SV.max(axis=0)
-    diag = float(np.linalg.norm(hi - lo))
-    solid_volume = abs(signed_volume(SV, SF))
+    voxel, tolerance, min_volume = _piece_sizes(SV, SF, voxel, tolerance, min_volume)
+
+    report(progress, 0.0, "where the original is missing")
+    grid = _VoxelBand.near_missing(SV, SF, original, voxel, tolerance)
+    if grid is None:
+        report(progress, 1.0, "nothing is missing")
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    piece = grid.piece(SV, SF, original, tolerance, progress)
+
+    report(progress, 0.8, "removing slivers")
+    piece = _without_slivers(piece, voxel, min_volume)
+    if not piece.any():
+        report(progress, 1.0, "nothing is missing")
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+
+    report(progress, 0.9, "surface of the piece")
+    V, F = _closed_surface(piece, grid.origin, voxel, grid.pad)
+    report(progress, 1.0, "done")
+    return V, F
+
+
+def _piece_sizes(SV, SF, voxel, tolerance, min_volume):
+    """The voxel edge, original tolerance and smallest part volume, defaults filled in."""
+    diag = bounding_box_diagonal(SV)
     if voxel is None:
         voxel = float(np.clip(solid_thickness(SV, SF) / 4.0, diag / 300.0, diag / 100.0))
     voxel = float(voxel)
@@ -96,63 +120,85 @@ def missing_piece(
     if tolerance is None:
         tolerance = voxel
     if min_volume is None:
-        min_volume = max(0.002 * solid_volume, 30 * voxel**3)
+        min_volume = max(0.002 * abs(signed_volume(SV, SF)), 30 * voxel**3)
+    return voxel, tolerance, min_volume
 
-    report(progress, 0.0, "where the original is missing")
-    # Only voxels near the part of the solid's surface that the original does
-    # not cover can belong to the piece: restrict all work to blocks there.
-    sqr, _, _ = igl.point_mesh_squared_distance(SV, original.V, original.F)
-    seeds = SV[sqr > tolerance**2]
-    if len(seeds) == 0:
-        report(progress, 1.0, "nothing is missing")
-        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
-    reach = solid_thickness(SV, SF) + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
 
-    # The grid spans only the seeds' surroundings (two empty layers all round).
+class _VoxelBand:
+    """The voxels near the part of the solid's surface that the original does not cover.
+
+    Only they can belong to the piece, so all work is restricted to them:
+    `ijk` (k, 3) int are their indices in a grid of `counts` voxels of edge
+    `voxel` whose voxel (0, 0, 0) is centred on `origin`, with `pad` empty
+    layers all round; `centres` (k, 3) float are their centres.
+    """
+
     pad = 2
-    tree = cKDTree(seeds)
-    lo = np.maximum(lo, seeds.min(axis=0) - reach)
-    hi = np.minimum(hi, seeds.max(axis=0) + reach)
-    counts = np.ceil((hi - lo) / voxel).astype(int) + 1 + 2 * pad
-    origin = lo - pad * voxel
     block = 4
-    blocks = -(-counts // block)
-    block_ijk = np.stack(np.meshgrid(*[np.arange(b) for b in blocks], indexing="ij"), -1)
-    block_centres = origin + (block_ijk.reshape(-1, 3) + 0.5) * block * voxel - 0.5 * voxel
-    half_diagonal = 0.5 * np.sqrt(3.0) * block * voxel
-    near, _ = tree.query(block_centres, distance_upper_bound=reach + half_diagonal)
-    active_blocks = np.flatnonzero(np.isfinite(near))
-    offsets = np.stack(np.meshgrid(*[np.arange(block)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    ijk = (block_ijk.reshape(-1, 3)[active_blocks][:, None, :] * block + offsets).reshape(-1, 3)
-    ijk = ijk[(ijk < counts).all(axis=1)]
-    centres = origin + ijk * voxel
-    close, _ = tree.query(centres, distance_upper_bound=reach)
-    ijk, centres = ijk[np.isfinite(close)], centres[np.isfinite(close)]
 
-    report(progress, 0.1, "occupancy of the completed solid")
-    in_solid = occupancy(SV, SF, centres)
-    candidates = np.flatnonzero(in_solid)
-    report(progress, 0.5, "distance to the original")
-    sqr, _, _ = igl.point_mesh_squared_distance(centres[candidates], original.V, original.F)
-    covered = sqr < tolerance**2
-    report(progress, 0.7, "occupancy of the original")
-    rest = ~covered
-    covered[rest] = occupancy(original.V, original.F, centres[candidates[rest]])
-    piece = np.zeros(tuple(counts), dtype=bool)
-    inside_piece = ijk[candidates[~covered]]
-    piece[inside_piece[:, 0], inside_piece[:, 1], inside_piece[:, 2]] = True
+    def __init__(self, ijk, centres, counts, origin):
+        self.ijk, self.centres, self.counts, self.origin = ijk, centres, counts, origin
 
-    report(progress, 0.8, "removing slivers")
+    @classmethod
+    def near_missing(cls, SV, SF, original, voxel, tolerance):
+        """The band around the solid's vertices off the original, or None if there are none."""
+        sqr, _, _ = igl.point_mesh_squared_distance(SV, original.V, original.F)
+        seeds = SV[sqr > tolerance**2]
+        if len(seeds) == 0:
+            return None
+        reach = solid_thickness(SV, SF) + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
+        # The grid spans only the seeds' surroundings (two empty layers all round).
+        pad, block = cls.pad, cls.block
+        tree = cKDTree(seeds)
+        lo = np.maximum(SV.min(axis=0), seeds.min(axis=0) - reach)
+        hi = np.minimum(SV.max(axis=0), seeds.max(axis=0) + reach)
+        counts = np.ceil((hi - lo) / voxel).astype(int) + 1 + 2 * pad
+        origin = lo - pad * voxel
+        # Blocks of block**3 voxels first: a cheap test rules out most of the grid.
+        blocks = -(-counts // block)
+        block_ijk = np.stack(np.meshgrid(*[np.arange(b) for b in blocks], indexing="ij"), -1)
+        block_centres = origin + (block_ijk.reshape(-1, 3) + 0.5) * block * voxel - 0.5 * voxel
+        half_diagonal = 0.5 * np.sqrt(3.0) * block * voxel
+        near, _ = tree.query(block_centres, distance_upper_bound=reach + half_diagonal)
+        active_blocks = np.flatnonzero(np.isfinite(near))
+        offsets = np.stack(np.meshgrid(*[np.arange(block)] * 3, indexing="ij"), -1).reshape(-1, 3)
+        ijk = (block_ijk.reshape(-1, 3)[active_blocks][:, None, :] * block + offsets).reshape(-1, 3)
+        ijk = ijk[(ijk < counts).all(axis=1)]
+        centres = origin + ijk * voxel
+        close, _ = tree.query(centres, distance_upper_bound=reach)
+        return cls(ijk[np.isfinite(close)], centres[np.isfinite(close)], counts, origin)
+
+    def piece(self, SV, SF, original, tolerance, progress):
+        """(counts) bool grid: voxels inside the solid and not covered by the original."""
+        report(progress, 0.1, "occupancy of the completed solid")
+        in_solid = occupancy(SV, SF, self.centres)
+        candidates = np.flatnonzero(in_solid)
+        report(progress, 0.5, "distance to the original")
+        sqr, _, _ = igl.point_mesh_squared_distance(self.centres[candidates], original.V,
+                                                    original.F)
+        covered = sqr < tolerance**2
+        report(progress, 0.7, "occupancy of the original")
+        rest = ~covered
+        covered[rest] = occupancy(original.V, original.F, self.centres[candidates[rest]])
+        piece = np.zeros(tuple(self.counts), dtype=bool)
+        inside_piece = self.ijk[candidates[~covered]]
+        piece[inside_piece[:, 0], inside_piece[:, 1], inside_piece[:, 2]] = True
+        return piece
+
+
+def _without_slivers(piece, voxel, min_volume):
+    """The voxel grid after a morphological opening, without parts under `min_volume`."""
     piece = ndimage.binary_opening(piece, structure=ndimage.generate_binary_structure(3, 1))
     labels, n_labels = ndimage.label(piece)
     if n_labels:
         sizes = np.bincount(labels.ravel())[1:] * voxel**3
         big = np.flatnonzero(sizes >= min_volume) + 1
         piece = np.isin(labels, big)
-    if not piece.any():
-        report(progress, 1.0, "nothing is missing")
-        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    return piece
 
+
+def _closed_surface(piece, origin, voxel, pad):
+    """Closed outward surface (V, F) of a non-empty voxel grid whose voxel 0 is at `origin`."""
     # Crop to the piece with empty layers all round, so that its surface closes.
     found = np.argwhere(piece)
     first = found.min(axis=0) - pad
@@ -161,7 +207,6 @@ def missing_piece(
     shape = np.array(piece.shape)
     corner = origin + first * voxel
 
-    report(progress, 0.9, "surface of the piece")
     field = ndimage.gaussian_filter(piece.astype(float), sigma=0.6)
     # Marching cubes wants x fastest: transpose the (x, y, z) array to (z, y, x) order.
     axes = [corner[k] + voxel * np.arange(shape[k]) for k in range(3)]
@@ -174,5 +219,4 @@ def missing_piece(
         F = F[:, ::-1]
     if not is_watertight(F):
         raise ValueError("the missing piece could not be made watertight; try another voxel size")
-    report(progress, 1.0, "done")
     return V, np.ascontiguousarray(F)

@@ -39,7 +39,7 @@ from scipy import ndimage
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .axis import Axis, frame_from_axis
-from .validate import mesh_scale, validate_mesh
+from .validate import mesh_scale, validated_mesh
 
 ANGLE_BINS = 48
 AXIS_GAP = 0.5  # the base is extended to the axis across at most this share of the radius
@@ -587,6 +587,7 @@ def extract_profile(
     rng=None,
     n_samples=200_000,
     complete_base=False,
+    validated=False,
 ):
     """Extract the closed generating profile of a vessel from its supporting surface.
 
@@ -609,6 +610,8 @@ def extract_profile(
         If the section does not reach the axis at the bottom (the base is
         missing from the evidence), add a flat base of the estimated wall
         thickness under the lowest part of the wall.
+    validated : bool
+        (V, F) came out of `core.validate.validate_mesh`: it is not validated again.
 
     Returns
     -------
@@ -622,7 +625,7 @@ def extract_profile(
     """
     rng = np.random.default_rng(rng)
     n_input = len(np.asarray(V))
-    clean = validate_mesh(V, F)
+    clean = validated_mesh(V, F, validated)
     Vc, Fc = clean.V, clean.F
     diag, spacing = mesh_scale(Vc, Fc)
     notes = []

@@ -20,42 +20,46 @@ Optionally the missing piece alone, as a watertight solid for 3D printing
 
 from __future__ import annotations
 
-import inspect
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
 from .axis import Axis
 from .fill_check import check_fill, describe_failures, drop_small_parts
 from .frame import UnitFrame
+from .meshutil import support_on_clean
 from .piece import missing_piece
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
 from .repair_auto import repair_auto
 from .repair_revolve import repair_revolve
 from .repair_rotate import repair_rotate
+from .repair_settings import SETTINGS, option_names, resolve_settings
 from .stitch import is_closed_manifold, stitch_fill
 from .validate import validate_mesh, validate_points
 
 MODES = ("auto", "rotate", "revolve")
 _MODE_FUNCTIONS = {"auto": repair_auto, "rotate": repair_rotate, "revolve": repair_revolve}
-# Keyword arguments `repair` sets itself; the rest of each function's keywords are options.
-_FIXED = {"rng", "progress", "support_mask"}
+
+
+def _settings_class(mode):
+    if mode not in SETTINGS:
+        raise ValueError(f"unknown repair mode {mode!r}: use one of {', '.join(MODES)}")
+    return SETTINGS[mode]
 
 
 def mode_defaults(mode):
-    """The tuning options `repair(..., mode=mode, **options)` accepts, with their defaults."""
-    if mode not in _MODE_FUNCTIONS:
-        raise ValueError(f"unknown repair mode {mode!r}: use one of {', '.join(MODES)}")
-    signature = inspect.signature(_MODE_FUNCTIONS[mode])
-    return {name: p.default for name, p in signature.parameters.items()
-            if p.kind is p.KEYWORD_ONLY and name not in _FIXED}
+    """The tuning options `repair(..., mode=mode, **options)` accepts, with their defaults.
+
+    They are the fields of the mode's settings class (`core.repair_settings`).
+    """
+    return {f.name: f.default for f in fields(_settings_class(mode))}
 
 
 def mode_options(mode):
     """Names of the tuning options `repair(..., mode=mode, **options)` accepts."""
-    return tuple(mode_defaults(mode))
+    return option_names(_settings_class(mode))
 
 
 @dataclass
@@ -153,7 +157,9 @@ class Repairer:
     """A validated mesh with its axis and support, ready to be repaired in any mode.
 
     Validation and the mapping of the support onto the cleaned mesh are done
-    once; `run` may then be called for each mode or set of options.
+    once, here; `run` passes the validated mesh on to the repair modes, the
+    never-worse check and the missing piece, and may be called for each mode
+    or set of options.
 
     Parameters
     ----------
@@ -193,125 +199,133 @@ class Repairer:
         # Heights from that anchor, in input units, start this far along the input's axis.
         self.height_offset = float(
             (self.frame.from_unit(self.unit_axis.point) - axis.point) @ axis.direction)
-        n_input = len(self.clean.vertex_map)
-        mask = np.asarray(support_mask)
-        if mask.shape != (n_input,):
-            raise ValueError(f"the support mask must hold one value per vertex ({n_input}); "
-                             f"got shape {mask.shape}")
-        if mask.dtype != bool:
-            if not np.isin(mask, (0, 1)).all():
-                raise ValueError("the support mask must be boolean (or 0/1)")
-            mask = mask.astype(bool)
-        if not mask.any():
-            raise ValueError("the support mask is empty: no vertex is marked as symmetric")
-        kept = self.clean.vertex_map >= 0
         # A cleaned vertex supports if any input vertex merged into it does.
-        self.support = np.zeros(len(self.clean.V), dtype=bool)
-        self.support[self.clean.vertex_map[kept & mask]] = True
+        self.support = support_on_clean(support_mask, self.clean.vertex_map, len(self.clean.V))
         if not self.support.any():
+            if not np.asarray(support_mask).astype(bool).any():
+                raise ValueError("the support mask is empty: no vertex is marked as symmetric")
             raise ValueError("the support mask marks only vertices that no triangle uses")
 
     def run(self, *, mode="auto", want_piece=False, want_profile=False, stitch=False,
-            rng=None, progress=None, **options):
+            rng=None, progress=None, settings=None, **options):
         """Repair in `mode`; see `repair` for the parameters and the result."""
         if stitch not in (False, True, "auto"):
             raise ValueError(f"stitch must be False, True or 'auto'; got {stitch!r}")
-        allowed = mode_options(mode)
-        unknown = sorted(set(options) - set(allowed))
-        if unknown:
-            raise ValueError(f"unknown option(s) for {mode} mode: {', '.join(unknown)} "
-                             f"(accepted: {', '.join(allowed)})")
+        settings = resolve_settings(_settings_class(mode), settings, **options)
         rng = np.random.default_rng(rng)
-        V, F, axis = self.clean.V, self.clean.F, self.unit_axis
-        notes = list(self.clean.notes)
-        timings = {}
         t_start = time.perf_counter()
         # Shares of the progress bar: the repair, then the piece or the stitching if asked.
         stop_repair = 0.6 if want_piece or stitch else 1.0
-        repair_progress = sub_progress(progress, 0.0, stop_repair)
         report(progress, 0.0, f"{mode} repair")
+        made = self._repair(mode, settings, rng, sub_progress(progress, 0.0, stop_repair))
+        made.timings[mode] = time.perf_counter() - t_start
 
-        solid = coverage = profile = None
-        if mode == "rotate":
-            done = repair_rotate(V, F, axis, self.support, rng=rng, progress=repair_progress,
-                                 **options)
-            fill = (done.fill_V, done.fill_F)
-            coverage = (float(done.coverage_before), float(done.coverage_after))
-        elif mode == "auto":
-            done = repair_auto(V, F, axis, self.support, rng=rng, progress=repair_progress,
-                               **options)
-            fill = (done.fill_V, done.fill_F)
-            coverage = (float(done.coverage_before), float(done.coverage_after))
-            profile = done.profile
-        else:
-            done = repair_revolve(V, F, axis, self.support, rng=rng, progress=repair_progress,
-                                  **options)
-            fill = (done.fill_V, done.fill_F)
-            solid = completed = (done.solid_V, done.solid_F)
-            profile = done.profile
-        notes += [n for n in done.notes if n not in notes]
-        timings.update({f"{mode}: {k}": float(v) for k, v in done.timings.items()
-                        if k != "total"})
-        if mode != "auto":  # auto checks each of its two fills itself, the second against the first
-            t = time.perf_counter()
-            if profile is None:
-                try:
-                    profile = extract_profile(V, F, axis, self.support, rng=rng)
-                except ValueError as err:
-                    notes.append(f"never-worse check without the envelope test ({err})")
-            keep, counts = check_fill(*fill, V, F, axis, profile)
-            fill = drop_small_parts(*fill, keep)
-            note = describe_failures(counts, "fill")
-            if note:
-                notes.append(note)
-            timings["check"] = time.perf_counter() - t
-        # The input with the checked fill: it only adds surface where the input has none.
-        repaired = (np.vstack([V, fill[0]]), np.vstack([F, fill[1] + len(V)]))
-        if mode != "revolve":
-            completed = repaired
-        timings[mode] = time.perf_counter() - t_start
-
-        piece = stitched = None
-        do_stitch = stitch is True or (stitch == "auto" and is_closed_manifold(F))
+        do_stitch = stitch is True or (stitch == "auto" and is_closed_manifold(self.clean.F))
         if stitch == "auto" and not do_stitch:
-            notes.append("not stitched: the original is open, so the fill is returned beside "
-                         "it (stitch=True joins them on voxels)")
+            made.notes.append("not stitched: the original is open, so the fill is returned "
+                              "beside it (stitch=True joins them on voxels)")
+        rest = sub_progress(progress, stop_repair, 1.0)
         if do_stitch:
-            t = time.perf_counter()
-            voxel = None if profile is None else profile.wall_thickness / 5.0
-            stitched, piece, _, stitch_notes = stitch_fill(
-                V, F, *fill, voxel=voxel, progress=sub_progress(progress, stop_repair, 1.0))
-            notes += stitch_notes
-            timings["stitch"] = time.perf_counter() - t
-            if not want_piece:
-                piece = None
+            self._stitch(made, want_piece, rest)
         elif want_piece:
-            t = time.perf_counter()
-            # The completed solid minus the original: for rotate mode the original
-            # with its fill, whose inside the winding number defines where the fill
-            # closes the holes.
-            piece = missing_piece(*completed, V, F,
-                                  progress=sub_progress(progress, stop_repair, 1.0))
-            timings["piece"] = time.perf_counter() - t
-            if len(piece[1]) == 0:
-                notes.append("no missing piece: the completed solid adds nothing printable")
-            else:
-                notes.append(f"missing piece: {len(piece[1])} triangles, watertight")
-        timings["total"] = time.perf_counter() - t_start
+            self._piece(made, rest)
+        made.timings["total"] = time.perf_counter() - t_start
         report(progress, 1.0, "repair done")
+        return self._in_input_coordinates(made)
 
+    def _repair(self, mode, settings, rng, progress):
+        """Run the mode on the validated mesh and check its fill: a `_Made`, unit frame."""
+        V, F, axis = self.clean.V, self.clean.F, self.unit_axis
+        done = _MODE_FUNCTIONS[mode](V, F, axis, self.support, settings, rng=rng,
+                                     progress=progress, validated=True)
+        made = _Made(mode=mode, fill=(done.fill_V, done.fill_F), notes=list(self.clean.notes),
+                     profile=getattr(done, "profile", None))
+        if mode != "revolve":
+            made.coverage = (float(done.coverage_before), float(done.coverage_after))
+        made.notes += [n for n in done.notes if n not in made.notes]
+        made.timings.update({f"{mode}: {k}": float(v) for k, v in done.timings.items()
+                             if k != "total"})
+        if mode != "auto":  # auto checks each of its two fills itself, the second against the first
+            self._check(made, rng)
+        # The input with the checked fill: it only adds surface where the input has none.
+        made.repaired = (np.vstack([V, made.fill[0]]), np.vstack([F, made.fill[1] + len(V)]))
+        # What the missing piece is cut from: the revolved solid, or for the other modes
+        # the original with its fill, whose inside the winding number defines.
+        made.completed = (done.solid_V, done.solid_F) if mode == "revolve" else made.repaired
+        if mode == "revolve":
+            made.solid = made.completed
+        return made
+
+    def _check(self, made, rng):
+        """The never-worse check of the fill (`core.fill_check`), in place."""
+        t = time.perf_counter()
+        V, F, axis = self.clean.V, self.clean.F, self.unit_axis
+        if made.profile is None:
+            try:
+                made.profile = extract_profile(V, F, axis, self.support, rng=rng, validated=True)
+            except ValueError as err:
+                made.notes.append(f"never-worse check without the envelope test ({err})")
+        keep, counts = check_fill(*made.fill, V, F, axis, made.profile)
+        made.fill = drop_small_parts(*made.fill, keep)
+        note = describe_failures(counts, "fill")
+        if note:
+            made.notes.append(note)
+        made.timings["check"] = time.perf_counter() - t
+
+    def _stitch(self, made, want_piece, progress):
+        """Original and fill joined into one closed solid (`core.stitch`), in place."""
+        t = time.perf_counter()
+        voxel = None if made.profile is None else made.profile.wall_thickness / 5.0
+        made.stitched, piece, _, stitch_notes = stitch_fill(
+            self.clean.V, self.clean.F, *made.fill, voxel=voxel, progress=progress)
+        made.notes += stitch_notes
+        made.timings["stitch"] = time.perf_counter() - t
+        made.piece = piece if want_piece else None
+
+    def _piece(self, made, progress):
+        """The completed solid minus the original, as a printable solid, in place."""
+        t = time.perf_counter()
+        made.piece = missing_piece(*made.completed, self.clean.V, self.clean.F,
+                                   progress=progress, validated=True)
+        made.timings["piece"] = time.perf_counter() - t
+        if len(made.piece[1]) == 0:
+            made.notes.append("no missing piece: the completed solid adds nothing printable")
+        else:
+            made.notes.append(f"missing piece: {len(made.piece[1])} triangles, watertight")
+
+    def _in_input_coordinates(self, made):
+        """The `RepairResult` of a `_Made` in the unit frame."""
         def back(mesh):
             return None if mesh is None else (self.frame.from_unit(mesh[0]), mesh[1])
 
+        n = len(self.clean.V)
         # The original part of `repaired` in the input's own coordinates, bit for bit.
-        repaired = (np.vstack([self.input_V, self.frame.from_unit(repaired[0][len(V):])]),
-                    repaired[1])
+        repaired = (np.vstack([self.input_V, self.frame.from_unit(made.repaired[0][n:])]),
+                    made.repaired[1])
+        profile = None if made.profile is None else scaled_profile(
+            made.profile, self.frame.scale, self.height_offset)
+        return RepairResult(mode=made.mode, axis=self.axis, fill=back(made.fill),
+                            repaired=repaired, piece=back(made.piece),
+                            stitched=back(made.stitched), profile=profile,
+                            solid=back(made.solid), coverage=made.coverage,
+                            timings=made.timings, notes=made.notes)
 
-        return RepairResult(mode=mode, axis=self.axis, fill=back(fill), repaired=repaired,
-                            piece=back(piece), stitched=back(stitched),
-                            profile=None if profile is None else scaled_profile(
-                                profile, self.frame.scale, self.height_offset),
-                            solid=back(solid), coverage=coverage, timings=timings, notes=notes)
+
+@dataclass
+class _Made:
+    """What a run has made so far, in the unit frame (see `RepairResult` for the fields)."""
+
+    mode: str
+    fill: tuple
+    notes: list
+    profile: Profile | None = None
+    coverage: tuple | None = None
+    repaired: tuple | None = None
+    completed: tuple | None = None
+    solid: tuple | None = None
+    piece: tuple | None = None
+    stitched: tuple | None = None
+    timings: dict = field(default_factory=dict)
 
 
 def repair(V, F, axis, support_mask, *, mode="auto", want_piece=False, want_profile=False,

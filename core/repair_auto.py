@@ -21,12 +21,13 @@ import numpy as np
 
 from .axis import Axis
 from .fill_check import HeightEvidence, check_fill, describe_failures, drop_small_parts
-from .nicp import DEFAULT_STIFFNESS
+from .meshutil import bounding_box_diagonal, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
-from .repair_revolve import revolve_profile, submesh
+from .repair_revolve import revolve_profile
 from .repair_rotate import repair_rotate
-from .validate import validate_mesh
+from .repair_settings import AutoSettings, resolve_settings
+from .validate import validated_mesh
 
 
 @dataclass
@@ -67,21 +68,8 @@ class AutoRepair:
     notes: list = field(default_factory=list)
 
 
-def repair_auto(
-    V,
-    F,
-    axis: Axis,
-    support_mask,
-    *,
-    max_copies=12,
-    stiffness=DEFAULT_STIFFNESS,
-    blend=True,
-    complete_base=False,
-    segments=None,
-    fill_tolerance=0.01,
-    rng=None,
-    progress=None,
-):
+def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, progress=None,
+                validated=False, **options):
     """Repair by rotated copies where the support shows a height, by the profile elsewhere.
 
     Parameters
@@ -94,26 +82,17 @@ def repair_auto(
         The generator axis.
     support_mask : (n,) bool
         Vertices on the axially symmetric support.
-    max_copies : int
-        Most rotated copies (see `core.repair_rotate`).
-    stiffness : sequence of float
-        Non-rigid ICP stiffness schedule for the copies.
-    blend : bool
-        Blend the copies by non-rigid ICP (False: rigid copies).
-    complete_base : bool
-        Close a base lost all round, with nothing below the break to show
-        where it was, by a floor of the wall's own thickness under the
-        lowest surviving wall (see `core.profile`). Off by default: that
-        height is a guess. A foot sherd below the break is always joined.
-    segments : int, optional
-        Angular resolution of the revolved profile.
-    fill_tolerance : float
-        Profile triangles farther than this fraction of the diagonal from
-        the original and the copies form the profile's fill.
+    settings : AutoSettings, optional
+        The tuning options (default: `AutoSettings()`).
     rng : None, int or numpy.random.Generator
         Seed for the profile's surface sampling.
     progress : callable, optional
         ``progress(fraction, message)``; may raise `core.progress.Cancelled`.
+    validated : bool
+        (V, F) came out of `core.validate.validate_mesh`: it is not validated again.
+    **options
+        Fields of `AutoSettings` (``max_copies``, ``complete_base``, ...)
+        replacing those of `settings`.
 
     Returns
     -------
@@ -124,27 +103,28 @@ def repair_auto(
     ValueError
         Bad mesh, axis or support (see `core.repair_rotate.repair_rotate`).
     """
+    settings = resolve_settings(AutoSettings, settings, **options)
     rng = np.random.default_rng(rng)
     t_start = time.perf_counter()
-    clean = validate_mesh(V, F)
+    clean = validated_mesh(V, F, validated)
     OV, OF = clean.V, clean.F
+    on_clean = support_on_clean(support_mask, clean.vertex_map, len(OV))
     notes = []
     timings = {}
-    diag = float(np.linalg.norm(OV.max(axis=0) - OV.min(axis=0)))
+    diag = bounding_box_diagonal(OV)
     edge = float(igl.avg_edge_length(OV, OF))
 
     report(progress, 0.0, "auto repair: rotated copies")
-    rotated = repair_rotate(V, F, axis, support_mask, max_copies=max_copies,
-                            stiffness=stiffness, blend=blend, rng=rng,
-                            progress=sub_progress(progress, 0.0, 0.6))
+    rotated = repair_rotate(OV, OF, axis, on_clean, settings.rotate(), rng=rng,
+                            progress=sub_progress(progress, 0.0, 0.6), validated=True)
     timings["rotate"] = time.perf_counter() - t_start
     notes += [n for n in rotated.notes if n not in clean.notes]
 
     t = time.perf_counter()
     report(progress, 0.6, "auto repair: the profile")
-    support = np.asarray(support_mask).astype(bool)
     try:
-        profile = extract_profile(V, F, axis, support, rng=rng, complete_base=complete_base)
+        profile = extract_profile(OV, OF, axis, on_clean, rng=rng,
+                                  complete_base=settings.complete_base, validated=True)
     except ValueError as err:
         profile = None
         notes.append(f"no profile ({err}): heights that no angle shows are left open")
@@ -162,17 +142,14 @@ def repair_auto(
     PF = np.zeros((0, 3), dtype=np.int64)
     if profile is not None:
         report(progress, 0.85, "auto repair: the profile where no copy reaches")
-        SV, SF = revolve_profile(profile, axis, segments=segments)
+        SV, SF = revolve_profile(profile, axis, segments=settings.segments)
         # What neither the original nor the kept copies cover: heights lost all round.
         covered_V = np.vstack([OV, RV])
         covered_F = np.vstack([OF, RF + len(OV)])
         centroids = SV[SF].mean(axis=1)
         sqr, _, _ = igl.point_mesh_squared_distance(centroids, covered_V, covered_F)
-        uncovered = sqr > (fill_tolerance * diag) ** 2
-        PV, PF = submesh(SV, SF[uncovered])
-        on_clean = np.zeros(len(OV), dtype=bool)
-        kept = clean.vertex_map >= 0
-        on_clean[clean.vertex_map[kept & support]] = True
+        uncovered = sqr > (settings.fill_tolerance * diag) ** 2
+        PV, PF, _ = submesh(SV, SF, uncovered)
         evidence = HeightEvidence(OV[on_clean], axis, 2.0 * edge, profile)
         keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
                                   evidence=evidence, unseen_only=True)

@@ -14,9 +14,13 @@ import igl
 import numpy as np
 
 from .axis import Axis, frame_from_axis
+
+# is_watertight is imported from here by modules not yet switched to core.meshutil.
+from .meshutil import is_watertight, signed_volume, submesh, support_on_clean  # noqa: F401
 from .profile import Profile, extract_profile
 from .progress import report
-from .validate import mesh_scale, validate_mesh
+from .repair_settings import RevolveSettings, resolve_settings
+from .validate import mesh_scale, validated_mesh
 
 MIN_SEGMENTS = 24
 MAX_SEGMENTS = 720
@@ -59,25 +63,6 @@ class RevolveRepair:
     profile: Profile
     timings: dict
     notes: list = field(default_factory=list)
-
-
-def signed_volume(V, F):
-    """Volume enclosed by a closed triangle mesh, positive if it is oriented outward."""
-    A, B, C = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return float(np.einsum("ij,ij->i", A, np.cross(B, C)).sum() / 6.0)
-
-
-def is_watertight(F):
-    """True if every edge of `F` (m, 3) has exactly two faces, used in opposite directions."""
-    F = np.asarray(F, dtype=np.int64)
-    if len(F) == 0:
-        return False
-    half = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    directed = np.unique(half, axis=0, return_counts=True)[1]
-    if (directed != 1).any():
-        return False
-    undirected = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)[1]
-    return bool((undirected == 2).all())
 
 
 def prepare_polygon(polygon, scale):
@@ -190,26 +175,8 @@ def uncovered_faces(V, F, original_V, original_F, tolerance):
     return sqr > tolerance**2
 
 
-def submesh(V, F):
-    """The vertices `F` uses, re-indexed: (V', F')."""
-    if len(F) == 0:
-        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
-    used, inverse = np.unique(F.ravel(), return_inverse=True)
-    return V[used], inverse.reshape(F.shape).astype(np.int64)
-
-
-def repair_revolve(
-    V,
-    F,
-    axis: Axis,
-    support_mask=None,
-    *,
-    rng=None,
-    segments=None,
-    fill_tolerance=0.01,
-    complete_base=False,
-    progress=None,
-):
+def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=None,
+                   progress=None, validated=False, **options):
     """Repair a vessel by revolving the profile of its symmetric support.
 
     Parameters
@@ -222,40 +189,43 @@ def repair_revolve(
         Its generator axis.
     support_mask : (n,) bool, optional
         Vertices on the symmetric support (None: all).
+    settings : RevolveSettings, optional
+        The tuning options (default: `RevolveSettings()`).
     rng : int or numpy.random.Generator, optional
         Seed for the profile's surface sampling.
-    segments : int, optional
-        Angular resolution (see `revolve_profile`).
-    fill_tolerance : float
-        Faces of the solid farther than this fraction of the bounding-box
-        diagonal from the input form the fill.
-    complete_base : bool
-        Add a flat base if the support does not reach the base (see
-        `core.profile.extract_profile`).
     progress : callable, optional
         `progress(fraction, message)`; may raise `core.progress.Cancelled`.
+    validated : bool
+        (V, F) came out of `core.validate.validate_mesh`: it is not validated again.
+    **options
+        Fields of `RevolveSettings` (``segments``, ``fill_tolerance``,
+        ``complete_base``) replacing those of `settings`.
 
     Returns
     -------
     RevolveRepair
     """
+    settings = resolve_settings(RevolveSettings, settings, **options)
     timings = {}
     t0 = time.perf_counter()
+    clean = validated_mesh(V, F, validated)
+    support = (None if support_mask is None else
+               support_on_clean(support_mask, clean.vertex_map, len(clean.V)))
     report(progress, 0.0, "extracting the profile")
-    profile = extract_profile(V, F, axis, support_mask, rng=rng, complete_base=complete_base)
+    profile = extract_profile(clean.V, clean.F, axis, support, rng=rng,
+                              complete_base=settings.complete_base, validated=True)
     timings["profile"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     report(progress, 0.5, "revolving the profile")
-    solid_V, solid_F = revolve_profile(profile, axis, segments=segments)
+    solid_V, solid_F = revolve_profile(profile, axis, segments=settings.segments)
     timings["revolve"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     report(progress, 0.7, "finding the fill")
-    clean = validate_mesh(V, F)
     diag, _ = mesh_scale(clean.V)
-    far = uncovered_faces(solid_V, solid_F, clean.V, clean.F, fill_tolerance * diag)
-    fill_V, fill_F = submesh(solid_V, solid_F[far])
+    far = uncovered_faces(solid_V, solid_F, clean.V, clean.F, settings.fill_tolerance * diag)
+    fill_V, fill_F, _ = submesh(solid_V, solid_F, far)
     timings["fill"] = time.perf_counter() - t0
     report(progress, 1.0, "done")
     notes = list(profile.notes)

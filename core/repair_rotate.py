@@ -23,9 +23,12 @@ import igl
 import numpy as np
 
 from .axis import Axis, frame_from_axis
-from .nicp import DEFAULT_STIFFNESS, NonRigidICP, boundary_edge_faces, closest_on_boundary
+from .fill_check import drop_small_parts
+from .meshutil import boundary_edge_faces, bounding_box_diagonal, submesh, support_on_clean
+from .nicp import NonRigidICP, closest_on_boundary
 from .progress import report, sub_progress
-from .validate import MIN_FACES, MIN_VERTICES, validate_mesh
+from .repair_settings import RotateSettings, resolve_settings
+from .validate import MIN_FACES, MIN_VERTICES, validated_mesh
 
 
 @dataclass
@@ -178,7 +181,7 @@ class _CoverageGrid:
 def _samples(V, F):
     """Vertices and face centroids with their normals: enough to mark every cell crossed."""
     VN = igl.per_vertex_normals(V, F)
-    FN = igl.per_face_normals(V, F, np.array([0.0, 0.0, 1.0]))
+    FN = igl.per_face_normals(V, F, _Z)
     return np.vstack([V, V[F].mean(axis=1)]), np.vstack([VN, FN])
 
 
@@ -203,40 +206,8 @@ def _middle_of_widest_run(candidates, n):
     return int(order[(begins[widest] + ends[widest] - 1) // 2])
 
 
-def _submesh(V, F, keep_faces):
-    """The faces `keep_faces` of (V, F) with their vertices only."""
-    F = F[keep_faces]
-    used = np.zeros(len(V), dtype=bool)
-    used[F.ravel()] = True
-    index = np.cumsum(used) - 1
-    return V[used], index[F]
-
-
-def _drop_crumbs(V, F, min_faces):
-    """Remove connected parts with fewer than `min_faces` triangles."""
-    if len(F) == 0:
-        return V, F
-    _, component = igl.facet_components(F)
-    size = np.bincount(component)
-    return _submesh(V, F, size[component] >= min_faces)
-
-
-def repair_rotate(
-    V,
-    F,
-    axis: Axis,
-    support_mask,
-    *,
-    max_copies=12,
-    min_gain=0.005,
-    overlap=10.0,
-    max_distance=0.01,
-    trim_distance=0.01,
-    stiffness=DEFAULT_STIFFNESS,
-    blend=True,
-    rng=None,
-    progress=None,
-):
+def repair_rotate(V, F, axis: Axis, support_mask, settings=None, *, rng=None, progress=None,
+                  validated=False, **options):
     """Fill what is missing of an axially symmetric object with rotated copies of its support.
 
     Parameters
@@ -250,28 +221,17 @@ def repair_rotate(
     support_mask : (n,) bool
         Vertices of the axially symmetric region (the support); only this
         region is copied.
-    max_copies : int
-        Most copies to place.
-    min_gain : float
-        Stop once the best rotation would cover less than this share of the
-        cells.
-    overlap : float
-        Degrees by which a copy reaches over the existing surface on each
-        side, giving the non-rigid blend correspondences.
-    max_distance : float
-        Non-rigid ICP ignores correspondences farther than this fraction of
-        the object's diagonal (1 % in the paper).
-    trim_distance : float
-        Copy faces closer than this fraction of the diagonal to the interior
-        of existing surface, facing the same way, are removed.
-    stiffness : sequence of float
-        Stiffness schedule of the non-rigid ICP (see `core.nicp`).
-    blend : bool
-        Blend each copy by non-rigid ICP; False places rigid copies.
+    settings : RotateSettings, optional
+        The tuning options (default: `RotateSettings()`).
     rng : None, int or numpy.random.Generator
         Unused by the deterministic steps; accepted for a uniform interface.
     progress : callable, optional
         ``progress(fraction, message)``; may raise `Cancelled`.
+    validated : bool
+        (V, F) came out of `core.validate.validate_mesh`: it is not validated again.
+    **options
+        Fields of `RotateSettings` (``max_copies``, ``stiffness``, ...)
+        replacing those of `settings`.
 
     Returns
     -------
@@ -281,174 +241,241 @@ def repair_rotate(
     ------
     ValueError
         Bad mesh, an axis that is not a finite `Axis`, a support mask of the
-        wrong shape, or an empty (or too small) support.
+        wrong shape, an empty (or too small) support, or a bad option.
     """
+    settings = resolve_settings(RotateSettings, settings, **options)
     np.random.default_rng(rng)
     t_start = time.perf_counter()
-    clean = validate_mesh(V, F)
+    clean = validated_mesh(V, F, validated)
     if not isinstance(axis, Axis):
         raise ValueError("axis must be an Axis (direction and point)")
     if not (np.all(np.isfinite(axis.direction)) and np.all(np.isfinite(axis.point))):
         raise ValueError("the axis must have a finite direction and point")
-    support_mask = np.asarray(support_mask)
-    if support_mask.shape != (len(clean.vertex_map),):
-        raise ValueError(
-            f"support_mask must have one entry per vertex, shape ({len(clean.vertex_map)},); "
-            f"got {support_mask.shape}"
-        )
-    if support_mask.dtype != bool:
-        if not np.all(np.isin(support_mask, (0, 1))):
-            raise ValueError("support_mask must be boolean (or 0/1)")
-        support_mask = support_mask.astype(bool)
-    if int(max_copies) < 0:
-        raise ValueError("max_copies must be >= 0")
-    for name, value in [("overlap", overlap), ("max_distance", max_distance),
-                        ("trim_distance", trim_distance), ("min_gain", min_gain)]:
-        if not np.isfinite(value) or value < 0:
-            raise ValueError(f"{name} must be a non-negative number; got {value}")
-
-    OV, OF = clean.V, clean.F
-    support = np.zeros(len(OV), dtype=bool)
-    kept = clean.vertex_map >= 0
-    support[clean.vertex_map[kept & support_mask]] = True
-    support_faces = support[OF].all(axis=1)
-    if not support.any():
-        raise ValueError("the support is empty: no vertex is marked as axially symmetric")
-    if support_faces.sum() < 20:
-        raise ValueError(
-            f"the support is too small to copy: {int(support_faces.sum())} whole triangles "
-            "(at least 20 are needed)"
-        )
-    notes = []
-    diag = float(np.linalg.norm(OV.max(axis=0) - OV.min(axis=0)))
-    edge = float(igl.avg_edge_length(OV, OF))
-    SV, SF = _submesh(OV, OF, support_faces)
-
-    grid = _CoverageGrid(axis, SV, edge)
-    n_bins = grid.n_bins
-
-    # The original counts as covering a cell where it lies within the
-    # support's across-band range for that row (a handle elsewhere does not).
-    source_P, source_N = _samples(SV, SF)
-    row_s, _, _, across_s = grid.cells(source_P, source_N)
-    low = np.full(grid.n_rows, np.inf)
-    high = np.full(grid.n_rows, -np.inf)
-    np.minimum.at(low, row_s[row_s >= 0], across_s[row_s >= 0])
-    np.maximum.at(high, row_s[row_s >= 0], across_s[row_s >= 0])
-    original_P, original_N = _samples(OV, OF)
-    row_o, _, _, across_o = grid.cells(original_P, original_N)
-    margin = 2 * edge
-    safe_row = np.maximum(row_o, 0)
-    in_range = (row_o >= 0) & (across_o >= low[safe_row] - margin) & (
-        across_o <= high[safe_row] + margin)
-    covered = grid.occupancy(original_P, original_N, keep=in_range)
-    source_cells = grid.occupancy(source_P, source_N)
-    active = np.repeat(source_cells.any(axis=1)[:, None], n_bins, axis=1)
-    n_active = int(active.sum())
-    coverage_before = float((covered & active).sum() / n_active)
+    support = support_on_clean(support_mask, clean.vertex_map, len(clean.V))
+    coverage = _Coverage(clean.V, clean.F, axis, support)
     timings = {"setup": time.perf_counter() - t_start, "nicp": 0.0, "trim": 0.0}
+    coverage_before = coverage.share()
+    fills, angles, notes = _place_copies(coverage, settings, timings, progress)
 
-    margin_bins = max(1, int(np.ceil(overlap / 360.0 * n_bins)))
-    fills = []
-    angles = []
-    used_shifts = {0}
-    target_V, target_F = OV, OF
-    for copy_index in range(int(max_copies)):
-        step_progress = sub_progress(progress, copy_index / max_copies,
-                                     (copy_index + 1) / max_copies)
-        report(step_progress, 0.0, f"rotate repair: choosing copy {copy_index + 1}")
-        missing = active & ~covered
-        gain = _circular_correlation(missing, source_cells)
-        gain[sorted(used_shifts)] = 0
-        best = int(gain.max())
-        if best <= max(0, min_gain * n_active):
-            break
-        # Among the (nearly) best rotations, those overlapping most, and of
-        # these the middle of the widest run: it leaves room on both sides.
-        overlap_cells = _circular_correlation(covered & active, source_cells)
-        candidates = np.flatnonzero(gain >= 0.98 * best)
-        held = overlap_cells[candidates]
-        candidates = candidates[held >= 0.98 * held.max()]
-        shift = _middle_of_widest_run(candidates, n_bins)
-        used_shifts.add(shift)
-        angle = 2 * np.pi * shift / n_bins
-
-        # The part of the rotated copy that lands in missing cells, plus a margin.
-        CV = grid.rotate(SV, angle)
-        row_c, bin_c, _, _ = grid.cells(CV[SF].mean(axis=1),
-                                        igl.per_face_normals(CV, SF, np.array([0.0, 0.0, 1.0])))
-        wanted = grid.dilate(missing, margin_bins, 1)
-        keep = (row_c >= 0) & wanted[np.maximum(row_c, 0), bin_c]
-        CV, CF = _drop_crumbs(*_submesh(CV, SF, keep), min_faces=10)
-        if len(CV) < MIN_VERTICES or len(CF) < MIN_FACES:
-            notes.append(f"stopped: the copy at {np.degrees(angle):.1f} deg adds too little")
-            break
-
-        t = time.perf_counter()
-        target_diag = float(np.linalg.norm(target_V.max(axis=0) - target_V.min(axis=0)))
-        if blend:
-            registration = NonRigidICP(CV, CF, target_V, target_F,
-                                       max_distance=max_distance * diag / target_diag)
-            CV = registration.run(stiffness=stiffness, progress=sub_progress(step_progress, 0.1,
-                                                                               0.9))
-        timings["nicp"] += time.perf_counter() - t
-
-        # Trim what doubles existing surface: faces that project onto the
-        # interior of the existing surface, close and facing the same way.
-        t = time.perf_counter()
-        tree = igl.AABB()
-        tree.init(target_V, target_F)
-        centroids = CV[CF].mean(axis=1)
-        sqrD, face, closest = tree.squared_distance(target_V, target_F, centroids)
-        copy_normals = igl.per_face_normals(CV, CF, np.array([0.0, 0.0, 1.0]))
-        target_normals = igl.per_face_normals(target_V, target_F, np.array([0.0, 0.0, 1.0]))
-        same_way = np.einsum("ij,ij->i", copy_normals, target_normals[face]) > 0.5
-        on_break = closest_on_boundary(target_V, target_F,
-                                       boundary_edge_faces(target_F, len(target_V)), face, closest)
-        duplicate = (np.sqrt(sqrD) < trim_distance * diag) & same_way & ~on_break
-        FV, FF = _drop_crumbs(*_submesh(CV, CF, ~duplicate), min_faces=10)
-        timings["trim"] += time.perf_counter() - t
-        if len(FF) == 0:
-            notes.append(f"stopped: the copy at {np.degrees(angle):.1f} deg duplicated "
-                         "existing surface only")
-            break
-
-        grown = covered | grid.occupancy(*_samples(FV, FF))
-        growth = int((grown & active).sum() - (covered & active).sum())
-        if growth <= 0:
-            notes.append(f"stopped: the copy at {np.degrees(angle):.1f} deg did not grow coverage")
-            break
-        covered = grown
-        fills.append((FV, FF))
-        angles.append(float(np.degrees(angle)))
-        target_V = np.vstack([target_V, FV])
-        target_F = np.vstack([target_F, FF + (len(target_V) - len(FV))])
-        report(step_progress, 1.0, f"rotate repair: placed copy {copy_index + 1} "
-               f"at {angles[-1]:.1f} deg")
-        if growth < min_gain * n_active:
-            notes.append("stopped: coverage grows too little")
-            break
-
-    offsets = np.cumsum([0] + [len(fv) for fv, _ in fills])
-    fill_V = np.vstack([fv for fv, _ in fills]) if fills else np.zeros((0, 3))
-    fill_F = (np.vstack([ff + offsets[i] for i, (_, ff) in enumerate(fills)])
-              if fills else np.zeros((0, 3), dtype=np.int64))
-    fill_copy = (np.concatenate([np.full(len(ff), i) for i, (_, ff) in enumerate(fills)])
-                 if fills else np.zeros(0, dtype=np.int64))
-    coverage_after = float((covered & active).sum() / n_active)
+    fill_V, fill_F, fill_copy = _joined(fills)
+    coverage_after = coverage.share()
     notes.append(f"placed {len(fills)} copies; coverage {coverage_before:.1%} -> "
-                 f"{coverage_after:.1%} of {n_active} cells")
+                 f"{coverage_after:.1%} of {coverage.n_active} cells")
     timings["total"] = time.perf_counter() - t_start
     report(progress, 1.0, "rotate repair done")
     return RotateRepair(
         fill_V=fill_V,
         fill_F=fill_F,
         fill_copy=fill_copy,
-        repaired_V=np.vstack([OV, fill_V]),
-        repaired_F=np.vstack([OF, fill_F + len(OV)]),
+        repaired_V=np.vstack([clean.V, fill_V]),
+        repaired_F=np.vstack([clean.F, fill_F + len(clean.V)]),
         angles=np.asarray(angles),
         coverage_before=coverage_before,
         coverage_after=coverage_after,
         timings=timings,
         notes=clean.notes + notes,
     )
+
+
+class _Coverage:
+    """The coverage set-up: the support, its cells and those the surface covers so far.
+
+    Parameters
+    ----------
+    OV : (n, 3) float
+        Cleaned vertices of the original.
+    OF : (m, 3) int
+        Its triangles.
+    axis : Axis
+    support : (n,) bool
+        Vertices of the support.
+
+    Attributes
+    ----------
+    grid : _CoverageGrid
+    SV, SF : (k, 3) float and (l, 3) int
+        The support's whole triangles as a mesh: what is copied.
+    source_cells : (n_rows, n_bins) bool
+        Cells the support covers.
+    active : (n_rows, n_bins) bool
+        Cells in the rows the support reaches: those coverage is counted in.
+    covered : (n_rows, n_bins) bool
+        Cells covered by the original (within the support's range) and the
+        copies placed so far.
+    """
+
+    def __init__(self, OV, OF, axis, support):
+        support_faces = support[OF].all(axis=1)
+        if not support.any():
+            raise ValueError("the support is empty: no vertex is marked as axially symmetric")
+        if support_faces.sum() < 20:
+            raise ValueError(
+                f"the support is too small to copy: {int(support_faces.sum())} whole triangles "
+                "(at least 20 are needed)"
+            )
+        self.OV, self.OF = OV, OF
+        self.diag = bounding_box_diagonal(OV)
+        self.edge = float(igl.avg_edge_length(OV, OF))
+        self.SV, self.SF, _ = submesh(OV, OF, support_faces)
+        self.grid = _CoverageGrid(axis, self.SV, self.edge)
+        source_P, source_N = _samples(self.SV, self.SF)
+        original_P, original_N = _samples(OV, OF)
+        in_range = self._in_support_range(source_P, source_N, original_P, original_N)
+        self.covered = self.grid.occupancy(original_P, original_N, keep=in_range)
+        self.source_cells = self.grid.occupancy(source_P, source_N)
+        self.active = np.repeat(self.source_cells.any(axis=1)[:, None], self.grid.n_bins, axis=1)
+        self.n_active = int(self.active.sum())
+
+    def _in_support_range(self, source_P, source_N, original_P, original_N):
+        """Which samples of the original lie within the support's across-band range of their row.
+
+        The original counts as covering a cell only there: a handle elsewhere does not.
+        """
+        grid = self.grid
+        row_s, _, _, across_s = grid.cells(source_P, source_N)
+        low = np.full(grid.n_rows, np.inf)
+        high = np.full(grid.n_rows, -np.inf)
+        np.minimum.at(low, row_s[row_s >= 0], across_s[row_s >= 0])
+        np.maximum.at(high, row_s[row_s >= 0], across_s[row_s >= 0])
+        row_o, _, _, across_o = grid.cells(original_P, original_N)
+        margin = 2 * self.edge
+        safe_row = np.maximum(row_o, 0)
+        return (row_o >= 0) & (across_o >= low[safe_row] - margin) & (
+            across_o <= high[safe_row] + margin)
+
+    def share(self):
+        """Covered share of the active cells."""
+        return float((self.covered & self.active).sum() / self.n_active)
+
+    def choose_rotation(self, used_shifts, min_gain):
+        """The bin shift whose copy covers the most missing cells, or None if too few.
+
+        Among the (nearly) best rotations, those overlapping the existing
+        surface most (the blend has something to hold on to), and of these
+        the middle of the widest run: it leaves room on both sides.
+        """
+        gain = _circular_correlation(self.active & ~self.covered, self.source_cells)
+        gain[sorted(used_shifts)] = 0
+        best = int(gain.max())
+        if best <= max(0, min_gain * self.n_active):
+            return None
+        overlap_cells = _circular_correlation(self.covered & self.active, self.source_cells)
+        candidates = np.flatnonzero(gain >= 0.98 * best)
+        held = overlap_cells[candidates]
+        candidates = candidates[held >= 0.98 * held.max()]
+        return _middle_of_widest_run(candidates, self.grid.n_bins)
+
+    def cut_copy(self, angle, overlap):
+        """The part of the support rotated by `angle` that lands in missing cells, plus a margin.
+
+        `overlap` is the margin in degrees on each side. Returns (CV, CF).
+        """
+        grid = self.grid
+        CV = grid.rotate(self.SV, angle)
+        row_c, bin_c, _, _ = grid.cells(CV[self.SF].mean(axis=1),
+                                        igl.per_face_normals(CV, self.SF, _Z))
+        margin_bins = max(1, int(np.ceil(overlap / 360.0 * grid.n_bins)))
+        wanted = grid.dilate(self.active & ~self.covered, margin_bins, 1)
+        keep = (row_c >= 0) & wanted[np.maximum(row_c, 0), bin_c]
+        return drop_small_parts(CV, self.SF, keep, min_faces=10)
+
+    def growth(self, FV, FF):
+        """Active cells the fill (FV, FF) would newly cover, and the coverage grown by it."""
+        grown = self.covered | self.grid.occupancy(*_samples(FV, FF))
+        return int((grown & self.active).sum() - (self.covered & self.active).sum()), grown
+
+
+# Fallback normal of degenerate faces in libigl's per_face_normals.
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+def _place_copies(coverage, settings, timings, progress):
+    """Place copies while coverage grows: the fills (FV, FF), their angles (deg) and notes."""
+    max_copies = int(settings.max_copies)
+    fills, angles, notes = [], [], []
+    used_shifts = {0}
+    target_V, target_F = coverage.OV, coverage.OF
+    for copy_index in range(max_copies):
+        step_progress = sub_progress(progress, copy_index / max_copies,
+                                     (copy_index + 1) / max_copies)
+        report(step_progress, 0.0, f"rotate repair: choosing copy {copy_index + 1}")
+        shift = coverage.choose_rotation(used_shifts, settings.min_gain)
+        if shift is None:
+            break
+        used_shifts.add(shift)
+        angle = 2 * np.pi * shift / coverage.grid.n_bins
+        where = f"the copy at {np.degrees(angle):.1f} deg"
+        CV, CF = coverage.cut_copy(angle, settings.overlap)
+        if len(CV) < MIN_VERTICES or len(CF) < MIN_FACES:
+            notes.append(f"stopped: {where} adds too little")
+            break
+
+        t = time.perf_counter()
+        if settings.blend:
+            CV = _blended(CV, CF, target_V, target_F, coverage.diag, settings,
+                          sub_progress(step_progress, 0.1, 0.9))
+        timings["nicp"] += time.perf_counter() - t
+        t = time.perf_counter()
+        FV, FF = _trimmed(CV, CF, target_V, target_F, settings.trim_distance * coverage.diag)
+        timings["trim"] += time.perf_counter() - t
+        if len(FF) == 0:
+            notes.append(f"stopped: {where} duplicated existing surface only")
+            break
+
+        growth, grown = coverage.growth(FV, FF)
+        if growth <= 0:
+            notes.append(f"stopped: {where} did not grow coverage")
+            break
+        coverage.covered = grown
+        fills.append((FV, FF))
+        angles.append(float(np.degrees(angle)))
+        target_V = np.vstack([target_V, FV])
+        target_F = np.vstack([target_F, FF + (len(target_V) - len(FV))])
+        report(step_progress, 1.0, f"rotate repair: placed copy {copy_index + 1} "
+               f"at {angles[-1]:.1f} deg")
+        if growth < settings.min_gain * coverage.n_active:
+            notes.append("stopped: coverage grows too little")
+            break
+    return fills, angles, notes
+
+
+def _blended(CV, CF, target_V, target_F, diag, settings, progress):
+    """The copy's vertices blended onto the existing surface by non-rigid ICP.
+
+    The copy and the target are built from the validated original (rigid
+    copies, sub-meshes and earlier blends), so they are not validated again.
+    """
+    target_diag = bounding_box_diagonal(target_V)
+    registration = NonRigidICP(CV, CF, target_V, target_F, validated=True,
+                               max_distance=settings.max_distance * diag / target_diag)
+    return registration.run(stiffness=settings.stiffness, progress=progress)
+
+
+def _trimmed(CV, CF, target_V, target_F, trim_distance):
+    """The copy without what doubles existing surface, and without crumbs.
+
+    A copy face doubles the surface when its centroid lies within
+    `trim_distance` of the interior of the existing surface (not of its
+    break), facing the same way.
+    """
+    tree = igl.AABB()
+    tree.init(target_V, target_F)
+    sqrD, face, closest = tree.squared_distance(target_V, target_F, CV[CF].mean(axis=1))
+    copy_normals = igl.per_face_normals(CV, CF, _Z)
+    target_normals = igl.per_face_normals(target_V, target_F, _Z)
+    same_way = np.einsum("ij,ij->i", copy_normals, target_normals[face]) > 0.5
+    on_break = closest_on_boundary(target_V, target_F,
+                                   boundary_edge_faces(target_F, len(target_V)), face, closest)
+    duplicate = (np.sqrt(sqrD) < trim_distance) & same_way & ~on_break
+    return drop_small_parts(CV, CF, ~duplicate, min_faces=10)
+
+
+def _joined(fills):
+    """The fills [(FV, FF), ...] as one mesh, and which fill each triangle came from."""
+    if not fills:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    offsets = np.cumsum([0] + [len(fv) for fv, _ in fills])
+    fill_V = np.vstack([fv for fv, _ in fills])
+    fill_F = np.vstack([ff + offsets[i] for i, (_, ff) in enumerate(fills)])
+    fill_copy = np.concatenate([np.full(len(ff), i) for i, (_, ff) in enumerate(fills)])
+    return fill_V, fill_F, fill_copy

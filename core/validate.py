@@ -201,10 +201,7 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
         notes.append(f"re-oriented {flipped} faces whose orientation disagreed with their "
                      "neighbours")
 
-    # One direction of each face's edges suffices for weak connectivity.
-    rows, cols = F.ravel(), F[:, [1, 2, 0]].ravel()
-    A = sp.csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(len(V), len(V)))
-    n_components, _ = sp.csgraph.connected_components(A, directed=True, connection="weak")
+    n_components = count_components(F, len(V))
     if n_components > 1:
         notes.append(f"the mesh has {n_components} separate parts; all are analysed together")
     assert len(vertex_map) == n_input
@@ -335,3 +332,36 @@ def mesh_scale(V, F=None):
     F = np.asarray(F)
     F = F[::max(1, len(F) // 100_000)]
     return diag, float(igl.avg_edge_length(V, F))
+
+
+def validated_mesh(V, F, validated=False):
+    """`validate_mesh(V, F)`, or the same result without the work for a mesh already through it.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    validated : bool
+        (V, F) came out of `validate_mesh` (or was built from such meshes by
+        the algorithms: sub-meshes, rigid copies, blends), so it is used as
+        it is: every vertex kept, no notes. Validation is idempotent, so on
+        such a mesh this is what `validate_mesh` would return.
+
+    Returns
+    -------
+    CleanMesh
+    """
+    if not validated:
+        return validate_mesh(V, F)
+    V = np.asarray(V, dtype=float)
+    F = np.asarray(F, dtype=np.int64)
+    return CleanMesh(V=V, F=F, vertex_map=np.arange(len(V)),
+                     n_components=count_components(F, len(V)))
+
+
+def count_components(F, n):
+    """Number of connected parts of the triangles `F` (m, 3) int over `n` vertices."""
+    # One direction of each face's edges suffices for weak connectivity.
+    rows, cols = F.ravel(), F[:, [1, 2, 0]].ravel()
+    A = sp.csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
+    return int(sp.csgraph.connected_components(A, directed=True, connection="weak")[0])

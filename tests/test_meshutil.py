@@ -7,9 +7,11 @@ from core.meshutil import (
     bounding_box_diagonal,
     foot_on_line,
     frame_from_direction,
+    is_watertight,
     occupancy,
     signed_volume,
     submesh,
+    values_on_clean,
     weighted_median,
     weighted_percentile,
 )
@@ -111,3 +113,24 @@ def test_boundary_edge_faces_of_a_closed_and_an_open_mesh():
     assert len(rim) == on_boundary.sum() > 0
     degree = np.bincount(rim.ravel())
     assert set(degree[degree > 0].tolist()) == {2}
+
+
+def test_is_watertight_for_a_closed_box_but_not_an_open_or_flipped_one():
+    _, F = box_mesh(subdivisions=2)
+    assert is_watertight(F)
+    assert not is_watertight(F[1:])  # a hole
+    assert not is_watertight(np.vstack([F[:1, ::-1], F[1:]]))  # one face against its neighbours
+    assert not is_watertight(np.zeros((0, 3), dtype=np.int64))
+
+
+def test_values_on_clean_take_the_largest_of_the_merged_vertices():
+    # Input vertices 0 and 2 merged into cleaned vertex 0; input vertex 3 dropped.
+    vertex_map = np.array([0, 1, 0, -1, 2])
+    mask = np.array([False, True, True, True, False])
+    np.testing.assert_array_equal(values_on_clean(mask, vertex_map, 3), [True, True, False])
+    np.testing.assert_array_equal(values_on_clean(mask[[2, 1, 0, 3, 4]], vertex_map, 3),
+                                  [True, True, False])  # any, whatever the order
+    weights = np.array([0.2, 0.5, 0.7, 9.0, 0.1])
+    np.testing.assert_allclose(values_on_clean(weights, vertex_map, 3), [0.7, 0.5, 0.1])
+    with pytest.raises(ValueError, match="one value per input vertex"):
+        values_on_clean(mask[:4], vertex_map, 3)

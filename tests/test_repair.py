@@ -1,16 +1,19 @@
 """The repair entry point: both modes on a broken pot whose intact form is known."""
 
+import sys
+
 import igl
 import numpy as np
 import pytest
 
 from core import synthetic
 from core.completion import completion_score
+from core.meshutil import is_watertight, signed_volume
 from core.progress import Cancelled
 from core.repair import Repairer, mode_defaults, mode_options, repair
-from core.repair_revolve import is_watertight, signed_volume
+from core.repair_settings import RevolveSettings, RotateSettings
 from core.support import symmetric_support
-from core.validate import validate_mesh
+from core.validate import validate_mesh, validated_mesh
 
 
 @pytest.fixture(scope="module")
@@ -167,6 +170,89 @@ def test_mode_options_are_the_algorithms_keywords():
     assert "rng" not in mode_options("rotate") and "progress" not in mode_options("revolve")
     assert mode_defaults("rotate")["max_distance"] == 0.01  # the paper's 1 % of the diagonal
     assert mode_defaults("revolve")["segments"] is None
+
+
+def test_mode_defaults_are_the_settings_fields():
+    assert mode_defaults("rotate") == vars(RotateSettings())
+    assert mode_defaults("revolve") == vars(RevolveSettings())
+    assert mode_options("auto")[:3] == ("max_copies", "stiffness", "blend")
+    with pytest.raises(ValueError, match="unknown repair mode"):
+        mode_defaults("melt")
+
+
+def test_settings_objects_and_options_reach_the_algorithm(case):
+    _, broken, mask, _, _ = case
+    repairer = Repairer(broken.V, broken.F, broken.axis, mask)
+    by_object = repairer.run(mode="revolve", settings=RevolveSettings(segments=30), rng=1)
+    by_name = repairer.run(mode="revolve", segments=30, rng=1)
+    np.testing.assert_array_equal(by_object.solid[1], by_name.solid[1])
+    # An option replaces that field of the settings object.
+    overridden = repairer.run(mode="revolve", settings=RevolveSettings(segments=30),
+                              segments=24, rng=1)
+    assert len(overridden.solid[0]) < len(by_object.solid[0])
+    with pytest.raises(ValueError, match=r"unknown option.*max_copies.*accepted: segments"):
+        repairer.run(mode="revolve", max_copies=3)
+    with pytest.raises(ValueError, match="RevolveSettings"):
+        repairer.run(mode="revolve", settings=RotateSettings())
+    with pytest.raises(ValueError, match="fill_tolerance must be a non-negative"):
+        repairer.run(mode="revolve", fill_tolerance=-1.0)
+
+
+@pytest.fixture
+def validations(monkeypatch):
+    """Every call of `validate_mesh`, from whichever core module makes it (vertex counts)."""
+    import core.validate
+
+    calls = []
+    real = core.validate.validate_mesh
+
+    def counted(V, F, **kwargs):
+        calls.append(len(V))
+        return real(V, F, **kwargs)
+
+    for name, module in list(sys.modules.items()):
+        if name.startswith("core.") and getattr(module, "validate_mesh", None) is real:
+            monkeypatch.setattr(module, "validate_mesh", counted)
+    return calls
+
+
+@pytest.mark.parametrize("mode", ["auto", "rotate", "revolve"])
+def test_one_repair_validates_the_mesh_once(case, validations, mode):
+    _, broken, mask, _, _ = case
+    options = {} if mode == "revolve" else {"max_copies": 2}
+    result = repair(broken.V, broken.F, broken.axis, mask, mode=mode, want_piece=True, rng=0,
+                    **options)
+    assert len(result.fill[1]) > 0 and len(result.piece[1]) > 0
+    assert validations == [len(broken.V)]
+
+
+def test_a_repairer_validates_once_for_all_its_runs(case, validations):
+    _, broken, mask, _, _ = case
+    repairer = Repairer(broken.V, broken.F, broken.axis, mask)
+    repairer.run(mode="revolve", rng=0)
+    repairer.run(mode="rotate", rng=0, max_copies=1)
+    assert validations == [len(broken.V)]
+
+
+def test_a_validated_mesh_is_what_validating_it_again_gives(case):
+    """Why the validated mesh may be passed on: validation is idempotent."""
+    _, broken, _, _, _ = case
+    # Split seams, a degenerate face and an unused vertex for the first pass to repair.
+    n = len(broken.V)
+    V = np.vstack([broken.V, broken.V[:50], [[9.0, 9.0, 9.0]]])
+    F = broken.F.copy()
+    half = F[: len(F) // 2]
+    half[half < 50] += n
+    F = np.vstack([F, [[0, 0, 1]]])
+    first = validate_mesh(V, F)
+    assert first.notes
+    again = validate_mesh(first.V, first.F)
+    trusted = validated_mesh(first.V, first.F, validated=True)
+    for clean in (again, trusted):
+        np.testing.assert_array_equal(clean.V, first.V)
+        np.testing.assert_array_equal(clean.F, first.F)
+        np.testing.assert_array_equal(clean.vertex_map, np.arange(len(first.V)))
+        assert clean.notes == [] and clean.n_components == first.n_components
 
 
 def test_options_reach_the_algorithm_and_one_validation_serves_many_runs(case):

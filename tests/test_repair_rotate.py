@@ -152,7 +152,7 @@ def test_bad_input(case):
     full = np.ones(len(V), dtype=bool)
     with pytest.raises(ValueError, match="empty"):
         repair_rotate(V, F, axis, np.zeros(len(V), dtype=bool))
-    with pytest.raises(ValueError, match="one entry per vertex"):
+    with pytest.raises(ValueError, match="one value per vertex"):
         repair_rotate(V, F, axis, full[:-1])
     with pytest.raises(ValueError, match="boolean"):
         repair_rotate(V, F, axis, np.full(len(V), 0.5))
@@ -160,6 +160,10 @@ def test_bad_input(case):
         repair_rotate(V, F, {"direction": [0, 1, 0], "point": [0, 0, 0]}, full)
     with pytest.raises(ValueError, match="finite"):
         repair_rotate(V, F, Axis([np.nan, 1, 0], [0, 0, 0]), full)
+    with pytest.raises(ValueError, match="max_copies must be >= 0"):
+        repair_rotate(V, F, axis, full, max_copies=-1)
+    with pytest.raises(ValueError, match=r"unknown option.*segments"):
+        repair_rotate(V, F, axis, full, segments=24)
     with pytest.raises(ValueError, match="too small"):
         tiny = np.zeros(len(V), dtype=bool)
         tiny[F[:3].ravel()] = True

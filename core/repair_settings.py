@@ -1,0 +1,163 @@
+"""The tuning options of each repair mode, as frozen dataclasses.
+
+`core.repair.repair(..., mode=mode, **options)` and the mode functions take
+their options by these field names (the command line's JSON output, the
+add-on and the batch runner use the same names); `core.repair.mode_defaults`
+lists them. Lengths are fractions of the mesh's bounding-box diagonal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import ClassVar
+
+import numpy as np
+
+from .nicp import DEFAULT_STIFFNESS
+
+
+def _check_non_negative(settings, names):
+    for name in names:
+        value = getattr(settings, name)
+        if not np.isfinite(value) or value < 0:
+            raise ValueError(f"{name} must be a non-negative number; got {value}")
+
+
+@dataclass(frozen=True)
+class RotateSettings:
+    """Rotated copies of the support blended by non-rigid ICP (`core.repair_rotate`).
+
+    Attributes
+    ----------
+    max_copies : int
+        Most copies to place.
+    min_gain : float
+        Stop once the best rotation would cover less than this share of the
+        cells.
+    overlap : float
+        Degrees by which a copy reaches over the existing surface on each
+        side, giving the non-rigid blend correspondences.
+    max_distance : float
+        Non-rigid ICP ignores correspondences farther than this fraction of
+        the object's diagonal (1 % in the paper).
+    trim_distance : float
+        Copy faces closer than this fraction of the diagonal to the interior
+        of existing surface, facing the same way, are removed.
+    stiffness : sequence of float
+        Stiffness schedule of the non-rigid ICP (see `core.nicp`).
+    blend : bool
+        Blend each copy by non-rigid ICP; False places rigid copies.
+    """
+
+    mode: ClassVar[str] = "rotate"
+    max_copies: int = 12
+    min_gain: float = 0.005
+    overlap: float = 10.0
+    max_distance: float = 0.01
+    trim_distance: float = 0.01
+    stiffness: tuple = DEFAULT_STIFFNESS
+    blend: bool = True
+
+    def __post_init__(self):
+        if int(self.max_copies) < 0:
+            raise ValueError("max_copies must be >= 0")
+        _check_non_negative(self, ("overlap", "max_distance", "trim_distance", "min_gain"))
+
+
+@dataclass(frozen=True)
+class RevolveSettings:
+    """The profile revolved into a complete idealised vessel (`core.repair_revolve`).
+
+    Attributes
+    ----------
+    segments : int or None
+        Angular resolution (see `core.repair_revolve.revolve_profile`); None
+        chooses it from the mesh's edge length.
+    fill_tolerance : float
+        Faces of the solid farther than this fraction of the diagonal from
+        the input form the fill.
+    complete_base : bool
+        Add a flat base if the support does not reach the base (see
+        `core.profile.extract_profile`).
+    """
+
+    mode: ClassVar[str] = "revolve"
+    segments: int | None = None
+    fill_tolerance: float = 0.01
+    complete_base: bool = False
+
+    def __post_init__(self):
+        _check_non_negative(self, ("fill_tolerance",))
+
+
+@dataclass(frozen=True)
+class AutoSettings:
+    """Rotated copies where the support shows a height, the profile elsewhere (`core.repair_auto`).
+
+    Attributes
+    ----------
+    max_copies : int
+        Most rotated copies (see `RotateSettings`).
+    stiffness : sequence of float
+        Non-rigid ICP stiffness schedule for the copies.
+    blend : bool
+        Blend the copies by non-rigid ICP (False: rigid copies).
+    complete_base : bool
+        Close a base lost all round, with nothing below the break to show
+        where it was, by a floor of the wall's own thickness under the
+        lowest surviving wall (see `core.profile`). Off by default: that
+        height is a guess. A foot sherd below the break is always joined.
+    segments : int or None
+        Angular resolution of the revolved profile.
+    fill_tolerance : float
+        Profile triangles farther than this fraction of the diagonal from
+        the original and the copies form the profile's fill.
+    """
+
+    mode: ClassVar[str] = "auto"
+    max_copies: int = 12
+    stiffness: tuple = DEFAULT_STIFFNESS
+    blend: bool = True
+    complete_base: bool = False
+    segments: int | None = None
+    fill_tolerance: float = 0.01
+
+    def __post_init__(self):
+        if int(self.max_copies) < 0:
+            raise ValueError("max_copies must be >= 0")
+        _check_non_negative(self, ("fill_tolerance",))
+
+    def rotate(self):
+        """The settings of the rotate stage."""
+        return RotateSettings(max_copies=self.max_copies, stiffness=self.stiffness,
+                              blend=self.blend)
+
+
+SETTINGS = {cls.mode: cls for cls in (AutoSettings, RotateSettings, RevolveSettings)}
+
+
+def option_names(settings_class):
+    """The option (field) names of a settings class, in their order."""
+    return tuple(f.name for f in fields(settings_class))
+
+
+def resolve_settings(settings_class, settings=None, **options):
+    """`settings` (default: the class's defaults) with the named `options` replaced.
+
+    Raises
+    ------
+    ValueError
+        An option the mode does not have (the message lists those it has),
+        or a value out of range.
+    """
+    allowed = option_names(settings_class)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown option(s) for {settings_class.mode} mode: "
+                         f"{', '.join(unknown)} (accepted: {', '.join(allowed)})")
+    if settings is None:
+        return settings_class(**options)
+    if not isinstance(settings, settings_class):
+        raise ValueError(f"settings for {settings_class.mode} mode must be a "
+                         f"{settings_class.__name__}; got {type(settings).__name__}")
+    return replace(settings, **options)
