@@ -48,6 +48,7 @@ from .progress import report, sub_progress
 from .ransac_circle import Circles, ransac_circles
 from .refine_axis import (
     axis_fit,
+    axis_jackknife,
     refine_axis,
     refine_axis_profile,
     sphere_likeness,
@@ -120,6 +121,14 @@ PIECE_EXTENT = 0.5
 # Meridian tolerance (degrees) of the check that a refinement improved the axis.
 TIGHT_TOLERANCE_DEG = 2.0
 MAX_PIECE_OFFSET_SD = 0.006
+# A piece's axis is refused when a block jackknife (`axis_jackknife`: the
+# refinement repeated without each of 8 patches) moves it by more than this
+# (standard errors: degrees, fraction of the piece's diagonal), i.e. when
+# about two standard errors exceed the 2-degree, 1-% tolerance a restorer
+# works to. Without it, 4 of 12 generated twentieth-of-a-vessel sherds got
+# an axis 2-8 deg off at confidence 1 (benchmarks/sherds.py).
+MAX_PIECE_ANGLE_SD = 1.0
+MAX_PIECE_SPREAD = 0.01
 
 
 @dataclass
@@ -155,6 +164,10 @@ class DetectionResult:
         "normal lines".
     n_vertices, n_faces : int
         Size of the input mesh.
+    uncertainty : dict or None
+        For a piece spanning less than half a turn: standard errors of the
+        axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
+        (the offset in the input's units, near the piece); None otherwise.
     """
 
     axis: Axis | None
@@ -171,6 +184,7 @@ class DetectionResult:
     source: str | None = None
     n_vertices: int = 0
     n_faces: int = 0
+    uncertainty: dict | None = None
 
     def to_json(self):
         """The command line's JSON document (a stable contract)."""
@@ -184,6 +198,8 @@ class DetectionResult:
             },
             "mesh": {"vertices": int(self.n_vertices), "faces": int(self.n_faces)},
             "source": self.source,
+            "uncertainty": None if self.uncertainty is None else {
+                k: round(float(v), 6) for k, v in self.uncertainty.items()},
             "timings": {k: round(float(v), 4) for k, v in self.timings.items()},
             "parameters": self.parameters,
             "notes": list(self.notes),
@@ -340,8 +356,11 @@ class AxisDetector:
         source, axis, fit = self._best_candidate(work, candidates, areas, params, support_args,
                                                  rng, progress, watch)
         _, sphere_spread = sphere_likeness(work.V, work.normals, areas, scale=work.diag)
-        axis, fit, piece_reason = self._finish(work, axis, fit, params, support_args, rng, watch)
+        axis, fit, piece_reason, spread = self._finish(work, axis, fit, params, support_args,
+                                                       rng, watch)
         confidence = confidence_from_consistency(fit.consistency)
+        if spread is not None:
+            confidence *= confidence_from_spread(spread)
         watch.lap("confidence")
         confidence, reason = self._doubt(axis, fit, confidence, piece_reason, sphere_spread,
                                          params["min_confidence"])
@@ -360,7 +379,9 @@ class AxisDetector:
             support_threshold=s.threshold, support_fraction=s.fraction,
             timings=watch.timings, parameters=parameters, notes=result["notes"],
             circles=self._circles_from_unit(group), source=source, n_vertices=self.n_input,
-            n_faces=len(full.F))
+            n_faces=len(full.F), uncertainty=None if spread is None else {
+                "angle_deg": spread.angle_sd,
+                "offset": float(self.frame.length_from_unit(spread.offset_sd * full.diag))})
 
     def _circle_group(self, work, params, rng, progress, watch):
         """The paper's search on `work`: descriptor, samples, neighbours, circles, clustering.
@@ -437,6 +458,8 @@ class AxisDetector:
         fit : ProfileFit
         piece_reason : str or None
             Why the piece refinement rejects the axis, None if it does not.
+        spread : AxisSpread or None
+            The jackknife spread of a piece's axis (None for larger surfaces).
         """
         full = self.full
         if work is not full:
@@ -445,11 +468,11 @@ class AxisDetector:
             if params["refine_axis"]:
                 axis, fit = self._refine(full, axis, fit, support_args, rng, rounds=2)
             watch.lap("refinement")
-        piece_reason = None
+        piece_reason = spread = None
         if params["refine_axis"]:
-            axis, fit, piece_reason = self._refine_piece(axis, fit, support_args, rng)
+            axis, fit, piece_reason, spread = self._refine_piece(axis, fit, support_args, rng)
             watch.lap("refinement")
-        return axis, fit, piece_reason
+        return axis, fit, piece_reason, spread
 
     def _doubt(self, axis, fit, confidence, piece_reason, sphere_spread, min_confidence):
         """(confidence, reason): why the axis is not to be trusted, None if it is.
@@ -505,27 +528,35 @@ class AxisDetector:
     def _refine_piece(self, axis, fit, support_args, rng):
         """Profile refinement of the axis of a piece covering less than half the circle.
 
-        Returns the axis and fit kept, and a refusal reason when the piece's
-        positions leave the axis position too uncertain (else None).
+        Returns the axis and fit kept, a refusal reason when the piece leaves
+        the axis too uncertain (else None), and the axis' `AxisSpread` (None
+        for a surface spanning half a turn or more, whose axis is well fixed).
         """
         full = self.full
         s = full.support(axis, **support_args)
         if angular_extent(full.V, axis, s.mask) >= PIECE_EXTENT:
-            return axis, fit, None
+            return axis, fit, None, None
         areas = full.support_helper(**support_args).weights
-        profile = refine_axis_profile(full.V, full.normals, axis, s.values * s.mask * areas,
-                                      scale=full.diag, rng=rng)
-        if profile is None:
-            return axis, fit, None
-        if profile.offset_sd > MAX_PIECE_OFFSET_SD:
+        weights = s.values * s.mask * areas
+        profile = refine_axis_profile(full.V, full.normals, axis, weights, scale=full.diag,
+                                      rng=rng)
+        if profile is not None and profile.offset_sd > MAX_PIECE_OFFSET_SD:
             return axis, fit, (
                 "the piece is too small or too flat: its surface leaves the axis position "
-                f"uncertain by about {100 * profile.offset_sd:.1f} % of its size")
-        refined = profile.axis.anchored(full.bbox_centre)
-        after = axis_fit(full.V, full.normals, areas, refined, scale=full.diag)
-        if after.consistency >= fit.consistency - 0.02:
-            return refined, after, None
-        return axis, fit, None
+                f"uncertain by about {100 * profile.offset_sd:.1f} % of its size"), None
+        if profile is not None:
+            refined = profile.axis.anchored(full.bbox_centre)
+            after = axis_fit(full.V, full.normals, areas, refined, scale=full.diag)
+            if after.consistency >= fit.consistency - 0.02:
+                axis, fit = refined, after
+        spread = axis_jackknife(full.V, full.normals, axis, weights, scale=full.diag,
+                                profile=profile is not None, rng=rng)
+        if spread.angle_sd > MAX_PIECE_ANGLE_SD or spread.offset_sd > MAX_PIECE_SPREAD:
+            return axis, fit, (
+                "the piece is too small or too flat: leaving out parts of it moves the axis "
+                f"by about {spread.angle_sd:.1f} deg and {100 * spread.offset_sd:.1f} % of its "
+                "size (standard errors)"), spread
+        return axis, fit, None, spread
 
     def _circles_from_unit(self, circles):
         if circles is None:
@@ -599,6 +630,16 @@ def confidence_from_consistency(consistency):
     """Map the meridian consistency of an axis (see `core.refine_axis.axis_fit`) to [0, 1]."""
     span = CONSISTENCY_AT_ONE - CONSISTENCY_AT_ZERO
     return float(np.clip((consistency - CONSISTENCY_AT_ZERO) / span, 0, 1))
+
+
+def confidence_from_spread(spread):
+    """Factor in [0.5, 1] by which a piece's jackknife spread lowers its confidence.
+
+    1 for a piece whose axis does not move, 0.5 (the default `min_confidence`)
+    at the refusal limits `MAX_PIECE_ANGLE_SD` and `MAX_PIECE_SPREAD`.
+    """
+    worst = max(spread.angle_sd / MAX_PIECE_ANGLE_SD, spread.offset_sd / MAX_PIECE_SPREAD)
+    return float(np.clip(1.0 - 0.5 * worst, 0.0, 1.0))
 
 
 def cluster_circles(circles: Circles, params, diag):

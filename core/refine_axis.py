@@ -20,6 +20,7 @@ import scipy.sparse as sp
 from scipy.optimize import least_squares
 
 from .axis import Axis
+from .fps import farthest_point_sampling
 from .meshutil import frame_from_direction, weighted_median
 from .validate import edge_adjacency
 
@@ -369,3 +370,84 @@ def refine_axis_profile(V, N, axis, weights, *, scale, max_points=6000, rng=None
     offset_sd = float(np.sqrt(max(variances[-2], 0) + max(variances[-1], 0)))
     return ProfileFit(Axis(a, axis.point + c * scale), angle_sd, offset_sd,
                       float(np.sqrt(np.median(res**2))))
+
+
+@dataclass
+class AxisSpread:
+    """How far an axis moves when parts of the surface are left out (block jackknife).
+
+    Attributes
+    ----------
+    angle_sd : float
+        Jackknife standard error of the direction, in degrees.
+    offset_sd : float
+        Jackknife standard error of the position near the surface's
+        weighted centroid, as a fraction of the scale.
+    """
+
+    angle_sd: float
+    offset_sd: float
+
+
+JACKKNIFE_BLOCKS = 8
+
+
+def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profile=True,
+                   rng=None):
+    """Spread of the axis refinement over a block jackknife of the surface.
+
+    The supported points are split into `blocks` compact patches (nearest of
+    farthest-point seeds); the axis is refined again without each patch in
+    turn, as the detector refines it: the direction and position from the
+    normals (`refine_axis`), then, with `profile`, the position from the
+    points (`refine_axis_profile`). Leaving out whole patches, not single
+    points, keeps the estimate honest where errors are correlated along the
+    surface (smoothed normals, a hand-made wobble): the least-squares
+    standard errors of a small sherd come out several times too small.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    N : (n, 3) float
+        Unit normals.
+    axis : Axis
+        The axis refined on all points (the jackknife's centre).
+    weights : (n,) float
+        Non-negative weights (support times area).
+    scale : float
+        Length scale (bounding-box diagonal).
+    blocks : int
+    profile : bool
+        Refine the position on the points too, as for a piece.
+    rng : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    AxisSpread
+        Infinite spreads when too few points are supported to split.
+    """
+    rng = np.random.default_rng(rng)
+    w = np.asarray(weights, dtype=float)
+    idx = np.flatnonzero(w > 0)
+    if len(idx) < 10 * blocks:
+        return AxisSpread(np.inf, np.inf)
+    seeds = farthest_point_sampling(V[idx], blocks, rng=rng)
+    d2 = ((V[idx][:, None, :] - V[idx][seeds][None, :, :]) ** 2).sum(axis=2)
+    block = np.argmin(d2, axis=1)
+    centre = np.average(V[idx], axis=0, weights=w[idx])
+    angles, offsets = np.zeros(blocks), np.zeros(blocks)
+    for b in range(blocks):
+        wb = w.copy()
+        wb[idx[block == b]] = 0.0
+        a = refine_axis(V, N, axis, wb, scale=scale, rng=rng)
+        if profile:
+            fit = refine_axis_profile(V, N, a, wb, scale=scale, rng=rng)
+            if fit is not None:
+                a = fit.axis
+        angles[b] = a.angle_to(axis)
+        offsets[b] = a.offset_to(axis, centre) / scale
+    # Deviations from the full estimate rather than from the jackknife mean: a
+    # little more conservative, and a systematic pull counts as uncertainty.
+    factor = (blocks - 1) / blocks
+    return AxisSpread(float(np.sqrt(factor * np.sum(angles**2))),
+                      float(np.sqrt(factor * np.sum(offsets**2))))

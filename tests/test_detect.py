@@ -82,6 +82,7 @@ def test_json_document_is_the_contract(half_pot):
     assert np.linalg.norm(doc["axis"]["direction"]) == pytest.approx(1)
     assert doc["mesh"] == {"vertices": len(half_pot.V), "faces": len(half_pot.F)}
     assert set(doc["support"]) == {"fraction", "threshold"}
+    assert doc["uncertainty"] is None  # only pieces under half a turn get one
 
 
 def test_parameters():
