@@ -15,7 +15,7 @@ shared machine, not absolute seconds):
 
 Run from the repository root::
 
-    python benchmarks/batch.py [--scans 8] [--repair-scans 4] [--vertices 50000]
+    python benchmarks/batch.py [--scans 16] [--repair-scans 4] [--vertices 50000]
 """
 
 from __future__ import annotations
@@ -115,41 +115,50 @@ def cli_detect(paths, folder):
     return timer
 
 
-def _process_cpu_seconds():
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    return usage.ru_utime + usage.ru_stime
+def process_tree_cpu_seconds():
+    """User + system CPU seconds of this process and of every live process below it."""
+    import psutil
+
+    total = 0.0
+    me = psutil.Process()
+    for process in (me, *me.children(recursive=True)):
+        try:
+            times = process.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        total += times.user + times.system
+    return total
 
 
-def dask_batch(folder, out, start_cpu):
-    """A batch on a 2-worker LocalCluster; CPU: this process' (client, scheduler, nannies)
-    plus each worker process' own, read from the workers before the cluster closes."""
-    from distributed import Client, LocalCluster
+def dask_batch(folder, out):
+    """A batch on a 2-worker LocalCluster (started before the timing, as a cluster would be).
+
+    CPU: this process (client, scheduler, nannies), the Dask workers and the
+    scan processes they start, read while all are alive; so it includes
+    starting the scan processes, as the pool's CPU includes starting its
+    workers.
+    """
+    from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster:
-        with Client(cluster.scheduler_address, set_as_default=False) as client:
-            workers_before = sum(client.run(_process_cpu_seconds).values())
-            own_before = _process_cpu_seconds()
-            timer, rows = timed_batch([folder], out, scheduler=cluster.scheduler_address)
-            own = _process_cpu_seconds() - own_before
-            workers = sum(client.run(_process_cpu_seconds).values()) - workers_before
-    # The workers started before the timing: add what starting them costs, as the
-    # process pool's timing includes its workers' start.
-    timer.cpu = own + workers + 2 * start_cpu
+        before = process_tree_cpu_seconds()
+        timer, rows = timed_batch([folder], out, scheduler=cluster.scheduler_address)
+        timer.cpu = process_tree_cpu_seconds() - before
     return timer, rows
 
 
-def worker_start_cpu():
-    """CPU seconds to start one worker and import what a scan needs (a fresh process)."""
+def worker_start():
+    """Wall and CPU seconds to start one worker and import what a scan needs (a fresh process)."""
     with Timer() as timer:
         subprocess.run([sys.executable, "-c", "import core.batch, core.detect, core.thumbnail"],
                        cwd=ROOT, check=True)
-    return timer.cpu
+    return timer
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scans", type=int, default=8, help="scans for detect-only runs")
+    parser.add_argument("--scans", type=int, default=16, help="scans for detect-only runs")
     parser.add_argument("--repair-scans", type=int, default=4,
                         help="scans for the detect + rotate repair run")
     parser.add_argument("--vertices", type=int, default=50000)
@@ -168,12 +177,12 @@ def main():
         paths = sorted(scans.glob("*.ply"))
         print(f"{len(paths)} scans, {min(sizes)}-{max(sizes)} vertices", file=sys.stderr)
 
-        start_cpu = worker_start_cpu()
+        start = worker_start()
         baseline = in_process_detect(paths)
         cli = cli_detect(paths, tmp / "cli")
         one, rows = timed_batch([scans], tmp / "jobs1", jobs=1)
         two, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
-        on_dask, dask_rows = dask_batch(scans, tmp / "dask", start_cpu)
+        on_dask, dask_rows = dask_batch(scans, tmp / "dask")
         resumed, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
         repair_paths = paths[:args.repair_scans]
         repair_one, _ = timed_batch(repair_paths, tmp / "repair", jobs=1, repair="rotate")
@@ -198,14 +207,29 @@ def main():
                       f"jobs 2; summary {'equal' if same else 'DIFFERENT'}"))
     lines.append(line("resumed (all done), jobs 2", n, resumed, 2))
     lines.append(line("detect + rotate repair, jobs 1", m, repair_one, 1))
-    per_scan = 100 * ((one.cpu - start_cpu) / in_process.cpu - 1)
+    def change(batch, baseline):
+        return 100 * (batch / baseline - 1)
+
+    over_wall, over_cpu = change(one.wall, in_process.wall), change(one.cpu, in_process.cpu)
+    per_scan_wall = change(one.wall - start.wall, in_process.wall)
+    per_scan_cpu = change(one.cpu - start.cpu, in_process.cpu)
+    cli_wall, cli_cpu = change(one.wall, cli.wall), change(one.cpu, cli.cpu)
     lines.append(line("baseline: read + detect in one process", n, in_process, 1,
-                      f"batch jobs 1 costs {100 * (one.cpu / in_process.cpu - 1):+.1f} % CPU "
-                      f"({per_scan:+.1f} % without starting its worker, {start_cpu:.1f} s CPU), "
-                      f"{100 * (one.wall / in_process.wall - 1):+.1f} % wall"))
+                      f"batch jobs 1: {over_wall:+.1f} % wall, {over_cpu:+.1f} % CPU"))
     lines.append(line("baseline: one `python -m core detect` process per scan", n, cli, 1,
-                      f"batch jobs 1 costs {100 * (one.cpu / cli.cpu - 1):+.1f} % CPU, "
-                      f"{100 * (one.wall / cli.wall - 1):+.1f} % wall"))
+                      f"batch jobs 1: {cli_wall:+.1f} % wall, {cli_cpu:+.1f} % CPU"))
+    overhead = (
+        f"Overhead of the batch layer (`jobs 1` against the baselines, {n} scans): against "
+        f"the same scans read and detected in one plain process that has already imported "
+        f"numpy, scipy and libigl, the batch costs **{over_wall:+.1f} % wall, "
+        f"{over_cpu:+.1f} % CPU** (goal < 5 %). Of that, {start.wall:.1f} s wall "
+        f"({start.cpu:.1f} s CPU) is paid once per batch: starting its worker process and "
+        f"importing what a scan needs; the rest, {per_scan_wall:+.1f} % wall "
+        f"({per_scan_cpu:+.1f} % CPU), is per scan: drawing the thumbnail and writing the "
+        f"outputs, records, summaries and report, so the one-off share shrinks as the "
+        f"collection grows. Against what a user would script by hand, one `python -m core "
+        f"detect` process per scan (each starting Python and importing), the batch is "
+        f"**{-cli_wall:.1f} % faster in wall time and {-cli_cpu:.1f} % cheaper in CPU**.")
 
     text = "\n".join([
         "# Batch throughput, scaling and overhead (core.batch.run_batch)",
@@ -231,6 +255,8 @@ def main():
         "compared |",
         "|---|---|---|---|---|---|---|",
         *lines,
+        "",
+        overhead,
         "",
     ])
     write_result(args.out, text)

@@ -63,8 +63,8 @@ SUMMARY_COLUMNS = (
 # before "seconds".
 # Rows below this confidence are marked in the report for a second look.
 LOW_CONFIDENCE = 0.7
-# A worker over --timeout is stopped cooperatively; one still running this
-# long after is killed.
+# A scan over --timeout stops at its next stage; one still running this long
+# after is killed with its worker process.
 KILL_GRACE = 10.0
 # Tasks handed out ahead of the free workers (Dask): keeps the cluster busy
 # without holding the whole collection's bytes in memory.
@@ -259,8 +259,10 @@ def process_scan(task):
     task : dict
         ``path`` (str, for messages), ``rel`` (shown path), ``stem`` (output
         name stem), ``source`` (a path to read, or the file's bytes),
-        ``parameters`` (see `batch_parameters`) and ``timeout`` (seconds or
-        None).
+        ``parameters`` (see `batch_parameters`), ``timeout`` (seconds or
+        None: the scan stops at its next stage once over it) and
+        ``kill_after`` (seconds or None: the worker running the scan kills
+        it then).
 
     Returns
     -------
@@ -391,14 +393,16 @@ def _failed(task, status, error, seconds=None):
     return {"row": row, "files": {}}
 
 
-# ---------------------------------------------------------------- process pool
+# ---------------------------------------------------------------- worker processes
 
 def _worker_main(conn):
-    """A worker process: run the tasks it is sent until it is sent None."""
+    """A worker process: run the tasks it is sent until it is sent None or its parent goes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C is the batch process' to handle
-    work = None
     while True:
-        message = conn.recv()
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):  # the process that started this one is gone
+            return
         if message is None:
             return
         work, task = message
@@ -406,10 +410,12 @@ def _worker_main(conn):
 
 
 @contextmanager
-def _worker_environment():
-    """Children started here get one BLAS thread each and ignore Ctrl+C."""
-    saved = {name: os.environ.get(name) for name in BLAS_VARIABLES}
+def _worker_environment(unset=()):
+    """Children started here get one BLAS thread each, ignore Ctrl+C and lack `unset`."""
+    saved = {name: os.environ.get(name) for name in (*BLAS_VARIABLES, *unset)}
     os.environ.update({name: "1" for name in BLAS_VARIABLES})
+    for name in unset:
+        os.environ.pop(name, None)
     main_thread = threading.current_thread() is threading.main_thread()
     handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
     try:
@@ -433,20 +439,68 @@ def _crash_reason(exitcode):
 
 
 class _Worker:
-    def __init__(self, context):
+    """One worker process: runs a task at a time; a crash or a timeout ends it (``dead``)."""
+
+    def __init__(self, context, unset=()):
         self.conn, child = context.Pipe()
-        with _worker_environment():
+        with _worker_environment(unset):
             self.process = context.Process(target=_worker_main, args=(child,), daemon=True)
             self.process.start()
         child.close()
-        self.task = None
-        self.started = None
+        self.task = self.started = None
+        self.dead = False
+        self.idle_since = time.monotonic()
 
     def give(self, work, task):
         self.task, self.started = task, time.monotonic()
         self.conn.send((work, task))
 
+    def deadline(self):
+        """When the current task gets killed (`time.monotonic` seconds), or None."""
+        if self.task is None or self.task.get("kill_after") is None:
+            return None
+        return self.started + self.task["kill_after"]
+
+    def waitables(self):
+        """What `multiprocessing.connection.wait` watches for the task's end."""
+        return [self.conn, self.process.sentinel]
+
+    def outcome(self, ready):
+        """The current task's result once it is over (finished, crashed, killed), else None.
+
+        Parameters
+        ----------
+        ready : set
+            What `multiprocessing.connection.wait` returned.
+        """
+        task = self.task
+        if self.conn in ready:
+            try:
+                result = self.conn.recv()
+            except (EOFError, OSError):
+                result = None
+            if result is not None:
+                self.task, self.idle_since = None, time.monotonic()
+                return result
+        seconds = time.monotonic() - self.started
+        deadline = self.deadline()
+        if self.conn in ready or self.process.sentinel in ready:
+            self.process.join(timeout=5)
+            result = _failed(task, CRASHED, _crash_reason(self.process.exitcode), seconds)
+        elif deadline is not None and time.monotonic() >= deadline:
+            self.process.kill()
+            self.process.join(timeout=5)
+            result = _failed(task, TIMEOUT, f"over the time limit of {task['timeout']:g} s "
+                                            "(the worker was stopped)", seconds)
+        else:
+            return None
+        self.conn.close()
+        self.task, self.dead = None, True
+        return result
+
     def stop(self, kill=False):
+        if self.dead:
+            return
         if kill:
             self.process.kill()
         else:
@@ -459,14 +513,17 @@ class _Worker:
             self.process.kill()
             self.process.join()
         self.conn.close()
+        self.dead = True
 
 
 def _run_pool(tasks, jobs, work):
-    """Yield (task, result) as `jobs` worker processes finish the tasks.
+    """Yield (task, result) as `jobs` worker processes finish the tasks, in their order.
 
     A worker that dies takes only its current task with it (a `crashed`
-    row) and is replaced; one over its task's timeout plus `KILL_GRACE` is
-    killed (a `timeout` row).
+    row) and is replaced; one still running its task ``kill_after``
+    seconds after it started is killed (a `timeout` row). A worker gets
+    its next task before the finished one is yielded: it computes while the
+    caller writes the outputs.
     """
     import multiprocessing
     from multiprocessing.connection import wait
@@ -477,10 +534,13 @@ def _run_pool(tasks, jobs, work):
     if not pending:
         return
     workers = [_Worker(context) for _ in range(min(jobs, len(pending)))]
+    finished = []
     try:
         while True:
             for index, worker in enumerate(workers):
                 if worker.task is None and pending:
+                    if worker.dead:
+                        workers[index] = worker = _Worker(context)
                     task = pending.popleft()
                     try:
                         worker.give(work, task)
@@ -488,49 +548,137 @@ def _run_pool(tasks, jobs, work):
                         worker.stop(kill=True)
                         workers[index] = _Worker(context)
                         workers[index].give(work, task)
+            yield from finished
+            finished.clear()
             busy = [w for w in workers if w.task is not None]
             if not busy:
                 return
-            deadlines = [w.started + w.task["timeout"] + KILL_GRACE
-                         for w in busy if w.task.get("timeout") is not None]
+            deadlines = [d for d in (w.deadline() for w in busy) if d is not None]
             wait_for = None if not deadlines else max(0.0, min(deadlines) - time.monotonic())
-            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
-                             timeout=wait_for))
-            for index, worker in enumerate(workers):
-                if worker.task is None:
-                    continue
+            ready = set(wait([x for w in busy for x in w.waitables()], timeout=wait_for))
+            for worker in busy:
                 task = worker.task
-                result = None
-                if worker.conn in ready:
-                    try:
-                        result = worker.conn.recv()
-                    except (EOFError, OSError):
-                        result = None
+                result = worker.outcome(ready)
                 if result is not None:
-                    worker.task = None
-                    yield task, result
-                    continue
-                seconds = time.monotonic() - worker.started
-                timeout = task.get("timeout")
-                if worker.conn in ready or worker.process.sentinel in ready:
-                    worker.process.join(timeout=5)
-                    result = _failed(task, CRASHED, _crash_reason(worker.process.exitcode),
-                                     seconds)
-                elif timeout is not None and seconds > timeout + KILL_GRACE:
-                    worker.stop(kill=True)
-                    result = _failed(task, TIMEOUT, f"over the time limit of {timeout:g} s "
-                                                    "(the worker was stopped)", seconds)
-                else:
-                    continue
-                worker.conn.close()
-                workers[index] = _Worker(context)
-                yield task, result
+                    finished.append((task, result))
     finally:
         for worker in workers:
             worker.stop(kill=worker.task is not None)
 
 
-# ---------------------------------------------------------------- Dask
+# ---------------------------------------------------------------- scan processes of a Dask worker
+
+# Idle scan processes of this process (a Dask worker), the lock guarding
+# them, and the lock serialising their start (it changes os.environ).
+_idle_scan_processes = []
+_scan_process_lock = threading.Lock()
+_scan_process_start_lock = threading.Lock()
+_scan_process_reaper = None
+# A scan process idle this long (seconds) is stopped: the cluster gets its memory back.
+SCAN_PROCESS_IDLE = 60.0
+# Set by Dask's nanny for its own memory accounting; it makes glibc return
+# freed memory at once, so the scan's large numpy temporaries fault their
+# pages in again and again (measured: 7x the page faults, 1.7x the CPU).
+DASK_MALLOC_VARIABLES = ("MALLOC_TRIM_THRESHOLD_",)
+
+
+@contextmanager
+def _children_allowed():
+    """Let a daemonic process (a Dask worker, by default) start a scan process.
+
+    multiprocessing refuses children to daemonic processes lest they be
+    orphaned; a scan process is a daemon of its own parent and leaves as
+    soon as its parent's end of the pipe closes.
+    """
+    import multiprocessing
+
+    config = multiprocessing.current_process()._config
+    daemon = config.pop("daemon", None)
+    try:
+        yield
+    finally:
+        if daemon is not None:
+            config["daemon"] = daemon
+
+
+def _stop_idle_scan_processes():
+    while True:
+        time.sleep(SCAN_PROCESS_IDLE / 4)
+        with _scan_process_lock:
+            now = time.monotonic()
+            stale = [w for w in _idle_scan_processes if now - w.idle_since > SCAN_PROCESS_IDLE]
+            for worker in stale:
+                _idle_scan_processes.remove(worker)
+        for worker in stale:
+            worker.stop()
+
+
+def _checkout_scan_process():
+    """An idle scan process of this process, or a new one."""
+    import multiprocessing
+
+    global _scan_process_reaper
+    with _scan_process_lock:
+        while _idle_scan_processes:
+            worker = _idle_scan_processes.pop()
+            if worker.process.is_alive():
+                return worker
+            worker.stop(kill=True)
+        if _scan_process_reaper is None:
+            _scan_process_reaper = threading.Thread(target=_stop_idle_scan_processes,
+                                                    name="axisym-scan-reaper", daemon=True)
+            _scan_process_reaper.start()
+    with _scan_process_start_lock, _children_allowed():
+        return _Worker(multiprocessing.get_context("spawn"), unset=DASK_MALLOC_VARIABLES)
+
+
+def run_in_scan_process(work, task):
+    """Run ``work(task)`` in a scan process of this process (a Dask task); never raises.
+
+    The scan process has one BLAS thread and glibc's default allocator
+    settings whatever the Dask worker's environment, and is killed when the
+    task runs ``task["kill_after"]`` seconds: `--timeout` is a real limit
+    on a cluster too. A scan that kills its process is one `crashed` row;
+    the Dask worker lives on. Scan processes are reused by later tasks.
+
+    Parameters
+    ----------
+    work : callable
+        The per-scan function (see `run_batch`).
+    task : dict
+        See `process_scan`.
+
+    Returns
+    -------
+    dict
+        ``row`` and ``files``, as `process_scan`.
+    """
+    from multiprocessing.connection import wait
+
+    worker = _checkout_scan_process()
+    try:
+        worker.give(work, task)
+    except OSError:  # it died idle: a fresh one takes the task
+        worker.stop(kill=True)
+        worker = _checkout_scan_process()
+        worker.give(work, task)
+    try:
+        while True:
+            deadline = worker.deadline()
+            wait_for = None if deadline is None else max(0.0, deadline - time.monotonic())
+            result = worker.outcome(set(wait(worker.waitables(), timeout=wait_for)))
+            if result is not None:
+                break
+    except BaseException:  # the task was cancelled: its scan must not run on
+        worker.stop(kill=True)
+        raise
+    if not worker.dead:
+        with _scan_process_lock:
+            _idle_scan_processes.append(worker)
+    return result
+
+
+# ---------------------------------------------------------------- Dask client
 
 def code_fingerprint():
     """A short hash of this `core` package's source: equal on machines running the same code."""
@@ -567,9 +715,11 @@ def _run_dask(tasks, address, work):
     Connects and checks the cluster at once (a bad address raises
     ValueError before any work). The client ships each scan's bytes to the
     cluster (the workers need no access to the input files) and receives the
-    outputs back. A worker that dies on a task is retried by Dask elsewhere;
-    a task that kills every worker it runs on (``KilledWorker``) becomes a
-    `crashed` row.
+    outputs back. Each task runs its scan in a child process of the Dask
+    worker (`run_in_scan_process`): a scan over its time limit is killed, a
+    scan that crashes is one `crashed` row. A Dask worker that dies itself
+    is Dask's to retry; a task that kills every worker it runs on
+    (``KilledWorker``) becomes a `crashed` row.
     """
     try:
         from distributed import Client
@@ -608,7 +758,7 @@ def _dask_results(client, tasks, work):
                 except OSError as err:
                     yield task, _failed(task, INVALID, f"{task['rel']}: {err.strerror}")
                     continue
-                future = client.submit(work, task, pure=False)
+                future = client.submit(run_in_scan_process, work, task, pure=False)
                 running[future] = task
                 if finished is None:
                     finished = as_completed([future], loop=client.loop)
@@ -624,8 +774,8 @@ def _dask_results(client, tasks, work):
                 result = _failed(task, CRASHED, f"every worker that ran it died ({err})")
             except Exception as err:
                 result = _failed(task, CRASHED, f"{type(err).__name__}: {err}")
+            yield from fill()  # the cluster computes on while this scan's outputs are written
             yield task, result
-            yield from fill()
     finally:
         for future in running:
             future.cancel()
@@ -745,7 +895,10 @@ def _write_summaries(out, rows, parameters):
 
     with OutputSet() as staged:
         staged.text(Path(out) / "summary.csv", summary_csv(rows, parameters))
-        staged.text(Path(out) / "summary.jsonl", summary_jsonl(rows))
+        if rows:
+            staged.text(Path(out) / "summary.jsonl", summary_jsonl(rows))
+        else:  # interrupted before any scan finished: no lines (and no stale ones)
+            (Path(out) / "summary.jsonl").unlink(missing_ok=True)
         staged.text(Path(out) / "report.html",
                     report_html(rows, parameters, low_confidence=LOW_CONFIDENCE))
 
@@ -830,7 +983,8 @@ def run_batch(paths, out, *, repair=None, piece=False, profile_svg=False, measur
     tasks = []
     for (path, rel), stem in zip(scans, output_stems([rel for _, rel in scans]), strict=True):
         task = {"path": str(path), "rel": rel, "stem": stem, "source": str(path),
-                "parameters": parameters, "timeout": timeout}
+                "parameters": parameters, "timeout": timeout,
+                "kill_after": None if timeout is None else timeout + KILL_GRACE}
         try:
             task["signature"] = input_signature(path)
         except OSError as err:
@@ -845,13 +999,17 @@ def run_batch(paths, out, *, repair=None, piece=False, profile_svg=False, measur
     def ordered():
         return [rows[rel] for _, rel in scans if rel in rows]
 
+    # Largest files first: the longest scans start early and no worker idles
+    # through a long last one.
+    tasks.sort(key=lambda task: -task["signature"]["size"])
     runner = _run_dask(tasks, scheduler, work) if scheduler else _run_pool(tasks, jobs, work)
     out.mkdir(parents=True, exist_ok=True)
     bar = _progress_bar(len(scans), len(rows), quiet)
     try:
         for task, result in runner:
-            row = _store(out, task, result, inputs, parameters)
-            rows[task["rel"]] = row
+            with _interrupt_deferred():  # a scan's outputs on disk and its row go together
+                row = _store(out, task, result, inputs, parameters)
+                rows[task["rel"]] = row
             bar.update(1)
             if row["status"] != OK and not quiet:
                 bar.write(_problem_line(row), file=sys.stderr)
@@ -864,6 +1022,24 @@ def run_batch(paths, out, *, repair=None, piece=False, profile_svg=False, measur
         bar.close()
     _write_summaries(out, ordered(), parameters)
     return ordered()
+
+
+@contextmanager
+def _interrupt_deferred():
+    """Ctrl+C during the block takes effect when it ends (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: caught.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and callable(previous):
+            previous(signal.SIGINT, caught[0])
+        elif caught and previous == signal.SIG_DFL:
+            signal.raise_signal(signal.SIGINT)
 
 
 def _problem_line(row):

@@ -296,18 +296,58 @@ def _comparable(rows):
     return [{k: v for k, v in row.items() if k != "seconds"} for row in rows]
 
 
-def test_dask_cluster_gives_the_process_pool_summary(collection, first_run, tmp_path):
+@pytest.fixture(scope="module")
+def dask_cluster():
     import distributed
 
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        yield cluster
+
+
+def test_dask_cluster_gives_the_process_pool_summary(collection, first_run, dask_cluster,
+                                                     tmp_path):
     folder, _ = collection
     names = ["pot2.ply", "pot3.ply", "pot4.ply", *BAD]
     rows = [r for r in first_run[1] if r["path"] in names]
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        on_dask = batch.run_batch([folder / name for name in names], tmp_path, seed=1,
-                                  scheduler=cluster.scheduler_address, quiet=True)
+    on_dask = batch.run_batch([folder / name for name in names], tmp_path, seed=1,
+                              scheduler=dask_cluster.scheduler_address, quiet=True)
     assert len(on_dask) == len(names) and _comparable(on_dask) == _comparable(rows)
     assert (tmp_path / "pot3.png").read_bytes() == (first_run[0] / "pot3.png").read_bytes()
+
+
+def _scan_environment(task):
+    """What a scan process sees: its BLAS thread and allocator variables."""
+    row = batch.empty_row(task["rel"])
+    row.update(status="ok", error=" ".join(f"{name}={os.environ.get(name)}" for name in
+                                           ("OMP_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_")))
+    return {"row": row, "files": {}}
+
+
+def test_dask_scans_run_in_a_killable_process_of_their_own(collection, dask_cluster, tmp_path,
+                                                           monkeypatch):
+    from distributed import Client
+
+    folder, _ = collection
+    address = dask_cluster.scheduler_address
+    # One BLAS thread and glibc's own allocator settings, not the nanny's.
+    rows = batch.run_batch([folder / "pot5.ply"], tmp_path / "a", scheduler=address,
+                           quiet=True, work=_scan_environment)
+    assert rows[0]["error"] == "OMP_NUM_THREADS=1 MALLOC_TRIM_THRESHOLD_=None"
+    # A scan stuck where it cannot stop itself is killed at the time limit (plus the grace).
+    monkeypatch.setattr(batch, "KILL_GRACE", 0.5)
+    t0 = time.monotonic()
+    rows = batch.run_batch([folder / "pot6.ply"], tmp_path / "b", timeout=1, scheduler=address,
+                           quiet=True, work=_hang_on_pot6)
+    assert rows[0]["status"] == "timeout" and "stopped" in rows[0]["error"]
+    assert time.monotonic() - t0 < 30
+    # A scan that kills its process is one row; the other scan and the Dask workers go on.
+    rows = batch.run_batch([folder / f"pot{i}.ply" for i in (5, 6)], tmp_path / "c",
+                           scheduler=address, quiet=True, work=_kill_self_on_pot6)
+    assert {r["path"]: r["status"] for r in rows} == {"pot5.ply": "ok", "pot6.ply": "crashed"}
+    assert "SIGKILL" in rows[1]["error"]
+    with Client(address, set_as_default=False) as client:
+        assert len(client.nthreads()) == 2
 
 
 def test_unreachable_scheduler_is_a_bad_argument(collection, tmp_path, monkeypatch):
