@@ -1,6 +1,6 @@
 """Axis detection on generated sherds: right, refused or confidently wrong.
 
-A generated pot (`core.synthetic.make_pot`, several kinds and seeds) is
+A generated pot (`devtools.synthetic.make_pot`, several kinds and seeds) is
 shattered into `n` Voronoi sherds through both walls, as `shatter_pot` does
 (ragged borders from a small warp of space); one sherd of about 1/n of the
 vessel, drawn at random among those of the wall (not the floor), is kept,
@@ -38,9 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import command, machine, write_result  # noqa: E402
-from core import synthetic  # noqa: E402
 from core.detect import detect_axis  # noqa: E402
 from core.normal_line_fit import normal_line_axis_mesh  # noqa: E402
+from devtools import synthetic  # noqa: E402
 
 SIZES = (5, 10, 20)
 KINDS = ("vase", "bowl", "bottle", "jar")
