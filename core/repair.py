@@ -329,7 +329,7 @@ class _Made:
 
 
 def repair(V, F, axis, support_mask, *, mode="auto", want_piece=False, want_profile=False,
-           stitch=False, rng=None, progress=None, **options):
+           stitch=False, rng=None, progress=None, settings=None, **options):
     """Complete a damaged vessel from its axis and symmetric support.
 
     Parameters
@@ -361,10 +361,14 @@ def repair(V, F, axis, support_mask, *, mode="auto", want_piece=False, want_prof
         Seed; same seed, same repair.
     progress : callable, optional
         ``progress(fraction, message)``; may raise `core.progress.Cancelled`.
+    settings : AutoSettings, RotateSettings or RevolveSettings, optional
+        The mode's tuning options as one object (`core.repair_settings`);
+        default: the settings class's defaults.
     **options
-        Tuning options of the mode's algorithm (`mode_options(mode)` lists
-        them: e.g. ``max_copies`` or ``stiffness`` for rotate, ``segments``
-        or ``complete_base`` for revolve).
+        Tuning options by name, replacing those fields of `settings`
+        (`mode_options(mode)` lists them: e.g. ``max_copies`` or
+        ``stiffness`` for rotate, ``segments`` or ``complete_base`` for
+        revolve).
 
     Returns
     -------
@@ -373,9 +377,9 @@ def repair(V, F, axis, support_mask, *, mode="auto", want_piece=False, want_prof
     Raises
     ------
     ValueError
-        Bad mesh, axis, support mask or option (see `Repairer`), an unknown
-        mode, or a support too small to repair from.
+        Bad mesh, axis, support mask, option or settings (see `Repairer`),
+        an unknown mode, or a support too small to repair from.
     """
     return Repairer(V, F, axis, support_mask).run(
         mode=mode, want_piece=want_piece, want_profile=want_profile, stitch=stitch, rng=rng,
-        progress=progress, **options)
+        progress=progress, settings=settings, **options)

@@ -30,6 +30,9 @@ from .progress import report, sub_progress
 from .repair_settings import RotateSettings, resolve_settings
 from .validate import MIN_FACES, MIN_VERTICES, validated_mesh
 
+# Fallback normal of degenerate faces in libigl's per_face_normals.
+_Z = np.array([0.0, 0.0, 1.0])
+
 
 @dataclass
 class RotateRepair:
@@ -383,10 +386,6 @@ class _Coverage:
         """Active cells the fill (FV, FF) would newly cover, and the coverage grown by it."""
         grown = self.covered | self.grid.occupancy(*_samples(FV, FF))
         return int((grown & self.active).sum() - (self.covered & self.active).sum()), grown
-
-
-# Fallback normal of degenerate faces in libigl's per_face_normals.
-_Z = np.array([0.0, 0.0, 1.0])
 
 
 def _place_copies(coverage, settings, timings, progress):

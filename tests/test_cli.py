@@ -11,7 +11,7 @@ import pytest
 from core import synthetic
 from core.axis import Axis
 from core.meshio import read_mesh, write_mesh
-from core.repair_revolve import is_watertight, signed_volume
+from core.meshutil import is_watertight, signed_volume
 from core.validate import validate_mesh
 
 ROOT = Path(__file__).resolve().parents[1]

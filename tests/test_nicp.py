@@ -147,3 +147,11 @@ def test_bad_input(pot):
         NonRigidICP(bad, pot.F, pot.V, pot.F)
     with pytest.raises(ValueError, match="no faces"):
         NonRigidICP(pot.V, pot.F, pot.V, np.zeros((0, 3), dtype=int))
+
+
+def test_validated_meshes_register_as_if_validated_again(pot):
+    # The pot comes out of validation unchanged, so skipping it must not change the result.
+    source, _ = swell(pot, 0.008)
+    checked = NonRigidICP(source, pot.F, pot.V, pot.F).run(stiffness=(2.0, 1.0))
+    trusted = NonRigidICP(source, pot.F, pot.V, pot.F, validated=True).run(stiffness=(2.0, 1.0))
+    np.testing.assert_array_equal(trusted, checked)

@@ -4,9 +4,8 @@ import pytest
 from scipy.sparse.csgraph import connected_components
 from vessels import remove_ball, vase_mesh
 
-from core.completion import occupancy
+from core.meshutil import is_watertight, occupancy, signed_volume
 from core.piece import missing_piece
-from core.repair_revolve import is_watertight, signed_volume
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,8 @@ import pytest
 from vessels import remove_ball, section_volume, vase_mesh, vase_section
 
 from core.axis import Axis
-from core.repair_revolve import is_watertight, repair_revolve, revolve_profile, signed_volume
+from core.meshutil import is_watertight, signed_volume
+from core.repair_revolve import repair_revolve, revolve_profile
 
 
 def check_closed_outward(V, F):
