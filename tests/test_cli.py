@@ -10,7 +10,7 @@ import pytest
 
 from core.axis import Axis
 from core.meshio import read_mesh, write_mesh
-from core.repair_revolve import is_watertight, signed_volume
+from core.meshutil import is_watertight, signed_volume
 from core.validate import validate_mesh
 from devtools import synthetic
 
