@@ -98,8 +98,10 @@ def build_parser():
                              "profile where the damage runs all round; rotate: rotated copies "
                              "only (the paper); revolve: the revolved profile only")
     repair.add_argument("--stitch", choices=("auto", "always", "never"), default="auto",
-                        help="--out as one closed solid: auto where the input is closed "
-                             "(exact union), always also for an open input (voxels)")
+                        help="--out as one stitched mesh: auto where the input is "
+                             "edge-manifold (a closed input by exact union, an open one by "
+                             "bridging the fill's border to the break's), always also for a "
+                             "non-manifold input (voxels)")
     repair.add_argument("--json", type=Path,
                         help="write a report here: axis used, mesh sizes, coverage, timings")
     repair.add_argument("--units", default="mm", help="length unit named on the SVG scale bar")

@@ -35,7 +35,7 @@ from .progress import report, sub_progress
 from .repair_auto import repair_auto
 from .repair_revolve import repair_revolve
 from .repair_rotate import repair_rotate
-from .stitch import is_closed_manifold, stitch_fill
+from .stitch import is_edge_manifold, stitch_fill
 from .validate import validate_mesh, validate_points
 
 MODES = ("auto", "rotate", "revolve")
@@ -81,8 +81,9 @@ class RepairResult:
         stitched result it is what the stitched solid adds to the original
         (exact on the boolean route).
     stitched : tuple of (s, 3) float and (t, 3) int, or None
-        Original and fill joined into one closed, manifold solid (see
-        `core.stitch`), when stitching was asked for and done.
+        Original and fill joined into one edge-manifold mesh (see
+        `core.stitch`; closed wherever every break border was bridged),
+        when stitching was asked for and done.
     profile : Profile or None
         The extracted profile (None only if none could be extracted).
     solid : tuple of (s, 3) float and (t, 3) int, or None
@@ -272,15 +273,16 @@ class Repairer:
         timings[mode] = time.perf_counter() - t_start
 
         piece = stitched = None
-        do_stitch = stitch is True or (stitch == "auto" and is_closed_manifold(F))
+        do_stitch = stitch is True or (stitch == "auto" and is_edge_manifold(F))
         if stitch == "auto" and not do_stitch:
-            notes.append("not stitched: the original is open, so the fill is returned beside "
-                         "it (stitch=True joins them on voxels)")
+            notes.append("not stitched: the original is not edge-manifold, so the fill is "
+                         "returned beside it (stitch=True joins them on voxels)")
         if do_stitch:
             t = time.perf_counter()
             voxel = None if profile is None else profile.wall_thickness / 5.0
             stitched, piece, _, stitch_notes = stitch_fill(
-                V, F, *fill, voxel=voxel, progress=sub_progress(progress, stop_repair, 1.0))
+                V, F, *fill, voxel=voxel, want_piece=want_piece,
+                progress=sub_progress(progress, stop_repair, 1.0))
             notes += stitch_notes
             timings["stitch"] = time.perf_counter() - t
             if not want_piece:
@@ -339,9 +341,10 @@ def repair(V, F, axis, support_mask, *, mode="auto", want_piece=False, want_prof
         Kept for callers of earlier versions: every mode now returns the
         profile (the never-worse check needs it).
     stitch : {False, "auto", True}
-        Join original and fill into one closed solid (`RepairResult.stitched`):
-        "auto" does so where the original is a closed manifold solid (exact
-        boolean union, the original's surface kept), True also for an open
+        Join original and fill into one mesh (`RepairResult.stitched`):
+        "auto" does so where the original is edge-manifold (a closed solid by
+        exact boolean union, an open surface by bridging the fill's border to
+        the break's; see `core.stitch`), True also for a non-manifold
         original (on voxels about a fifth of the wall thick).
     rng : None, int or numpy.random.Generator
         Seed; same seed, same repair.

@@ -1,6 +1,6 @@
-"""One stitched surface: the original and its fill joined into a single closed solid.
+"""One stitched surface: the original and its fill joined into a single mesh along the break.
 
-Two routes, chosen by the input:
+Three routes, chosen by the input:
 
 - **boolean** (the input is a closed, manifold solid, e.g. a scan with its
   fracture faces): the part the fill adds is voxelised with a one-voxel
@@ -8,10 +8,16 @@ Two routes, chosen by the input:
   (manifold3d). The original's surface is kept exactly wherever it exists;
   the missing piece is then the exact difference stitched minus original,
   with no clearance step along the break.
-- **voxel** (the input is open, as most scans of broken pots are): the
-  inside of original plus fill (winding number above one half) is sampled on
-  a voxel grid and its surface extracted by marching cubes: a closed,
-  manifold surface at the voxel's resolution.
+- **bridge** (the input is open but edge-manifold, as most scans of broken
+  pots are): the fill's triangles lying on the original are dropped, and the
+  fill's border is bridged to the break's border by a strip of triangles
+  (`bridge_fill`): one edge-manifold surface, closed wherever every break
+  border found a fill border beside it. Borders that find none are left open
+  as they are and named in the notes.
+- **voxel** (the input is not edge-manifold): the inside of original plus
+  fill (winding number above one half) is sampled on a voxel grid and its
+  surface extracted by marching cubes: a closed, manifold surface at the
+  voxel's resolution.
 """
 
 from __future__ import annotations
@@ -19,10 +25,13 @@ from __future__ import annotations
 import igl
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from .completion import occupancy
-from .progress import report
+from .piece import missing_piece
+from .progress import report, sub_progress
 from .repair_revolve import is_watertight, signed_volume
+from .validate import degenerate_faces
 
 MAX_VOXELS = 3_000_000
 
@@ -92,6 +101,45 @@ def is_closed_manifold(F):
     return is_watertight(F) and bool(igl.is_edge_manifold(np.asarray(F, dtype=np.int64))[0])
 
 
+def is_edge_manifold(F):
+    """No edge shared by more than two faces (an open surface may still qualify)."""
+    F = np.asarray(F, dtype=np.int64)
+    return len(F) > 0 and bool(igl.is_edge_manifold(F)[0])
+
+
+def seal_pinholes(V, F, max_vertices=8):
+    """Close the holes of zero area that dropping degenerate faces leaves in a closed solid.
+
+    A sliver whose vertex lies on its opposite edge is dropped when a mesh is
+    cleaned, which opens a closed solid (a boolean's output, say) at a hole
+    of no area. Such a hole is closed again by a fan of (equally flat)
+    triangles, so that the solid counts as closed.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    max_vertices : int
+        Largest hole looked at.
+
+    Returns
+    -------
+    F : (m', 3) int or None
+        The triangles with the pinholes closed, or None if the mesh is not a
+        closed manifold once they are (it has a real hole, or none at all).
+    count : int
+        Pinholes closed.
+    """
+    loops = boundary_loops(F, len(V))
+    fans = [np.array([(loop[0], loop[k + 1], loop[k]) for k in range(1, len(loop) - 1)])
+            for loop in loops if len(loop) <= max_vertices]
+    if not loops or len(fans) < len(loops) or not all(degenerate_faces(V, fan).all()
+                                                       for fan in fans):
+        return None, 0
+    sealed = np.vstack([F, *fans])
+    return (sealed, len(fans)) if is_closed_manifold(sealed) else (None, 0)
+
+
 def _manifold(V, F):
     import manifold3d
 
@@ -109,93 +157,473 @@ def _from_manifold(solid):
             np.asarray(mesh.tri_verts, dtype=np.int64))
 
 
-def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, progress=None):
-    """Join an original and its fill into one closed, manifold solid.
+# ---------------------------------------------------------------- bridging (open inputs)
+
+def _half_edges(F):
+    return np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+
+
+def boundary_loops(F, n_vertices):
+    """The boundary of a triangle mesh as closed loops of vertices, in half-edge order.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        Triangles.
+    n_vertices : int
+
+    Returns
+    -------
+    loops : list of (k,) int
+        Each loop's vertices such that ``loop[i] -> loop[i + 1]`` is a
+        boundary half-edge of a triangle (the surface lies to the left of
+        the loop seen from outside). Loops through a vertex where the
+        boundary touches itself are left out.
+    """
+    half = _half_edges(np.asarray(F, dtype=np.int64))
+    key = half.min(axis=1) * n_vertices + half.max(axis=1)
+    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    border = half[counts[inverse] == 1]
+    out_degree = np.bincount(border[:, 0], minlength=n_vertices)
+    in_degree = np.bincount(border[:, 1], minlength=n_vertices)
+    simple = (out_degree == 1) & (in_degree == 1)
+    following = np.full(n_vertices, -1)
+    following[border[:, 0]] = border[:, 1]
+    seen = np.zeros(n_vertices, dtype=bool)
+    loops = []
+    for start in border[:, 0]:
+        if seen[start]:
+            continue
+        loop, v = [], start
+        while not seen[v]:
+            seen[v] = True
+            loop.append(v)
+            v = following[v]
+        if v == start and simple[loop].all() and len(loop) >= 3:
+            loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+def _trim_fill(V, F, fill_V, fill_F, clearance):
+    """The fill without the triangles lying on the original, nor what that leaves ragged.
+
+    Drops fill triangles whose centroid is within `clearance` of the original
+    (they double its surface), then triangles at vertices where the fill's
+    boundary would touch itself, so that each fill border is a simple loop.
+    """
+    if len(fill_F) == 0:
+        return fill_F
+    sqr, _, _ = igl.point_mesh_squared_distance(fill_V[fill_F].mean(axis=1), V, F)
+    fill_F = fill_F[sqr > clearance**2]
+    for _ in range(4):
+        if len(fill_F) == 0:
+            break
+        half = _half_edges(fill_F)
+        n = len(fill_V)
+        key = half.min(axis=1) * n + half.max(axis=1)
+        _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+        out_degree = np.bincount(half[counts[inverse] == 1, 0], minlength=n)
+        pinched = out_degree > 1
+        if not pinched.any():
+            break
+        fill_F = fill_F[~pinched[fill_F].any(axis=1)]
+    return fill_F
+
+
+class _Border:
+    """The open boundary of the joined mesh, to find which border lies beside which.
+
+    `loops` (list of (k,) int), `part` (per loop, (k,) int: the part of each
+    vertex, 0 for the original, 1.. for each connected part of the fill),
+    `claimed` (per loop, (k,) bool: edge ``i -> i + 1`` already bridged in
+    this pass) and a KD-tree of points sampled along every loop edge, each
+    with its loop, its parameter (edge index plus fraction) and its part (-1
+    for an edge between two parts, a bridge's own edge).
+    """
+
+    def __init__(self, V, F, part_of_vertex, samples_per_edge=4):
+        self.V = V
+        self.loops = boundary_loops(F, len(V))
+        self.part = [part_of_vertex[loop] for loop in self.loops]
+        self.claimed = [np.zeros(len(loop), dtype=bool) for loop in self.loops]
+        fractions = np.arange(samples_per_edge) / samples_per_edge
+        points, owner, param, part = [], [], [], []
+        for index, loop in enumerate(self.loops):
+            a, b = V[loop], V[np.roll(loop, -1)]
+            points.append((a[:, None] + fractions[None, :, None] * (b - a)[:, None]).reshape(-1, 3))
+            owner.append(np.full(len(loop) * samples_per_edge, index))
+            param.append((np.arange(len(loop))[:, None] + fractions[None, :]).ravel())
+            p = self.part[index]
+            part.append(np.repeat(np.where(p == np.roll(p, -1), p, -1), samples_per_edge))
+        self.points = np.vstack(points) if points else np.zeros((0, 3))
+        self.owner = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
+        self.param = np.concatenate(param) if param else np.zeros(0)
+        self.sample_part = np.concatenate(part) if part else np.zeros(0, dtype=np.int64)
+        self._trees = {}
+
+    def _tree_without(self, part):
+        """A KD-tree of the samples of every other part (and the samples' indices)."""
+        if part not in self._trees:
+            keep = np.flatnonzero((self.sample_part >= 0) & (self.sample_part != part))
+            self._trees[part] = (cKDTree(self.points[keep]) if len(keep) else None, keep)
+        return self._trees[part]
+
+    def partners(self, index, tolerance):
+        """For each vertex of loop `index`: the nearest border of another part within `tolerance`.
+
+        Returns (partner loop or -1, parameter on it) per vertex.
+        """
+        loop, own = self.loops[index], self.part[index]
+        partner = np.full(len(loop), -1)
+        param = np.zeros(len(loop))
+        for part in np.unique(own):
+            tree, keep = self._tree_without(int(part))
+            if tree is None:
+                continue
+            rows = np.flatnonzero(own == part)
+            distance, nearest = tree.query(self.V[loop[rows]], distance_upper_bound=tolerance)
+            found = np.isfinite(distance)
+            chosen = keep[nearest[found]]
+            partner[rows[found]] = self.owner[chosen]
+            param[rows[found]] = self.param[chosen]
+        return partner, param
+
+
+def _zip(a, b, position):
+    """Triangles joining the arc `a` to the arc `b` run alongside it in the opposite sense.
+
+    `a` follows its loop's half-edges, `b` runs against its loop's;
+    `position` is where each vertex of `a` projects onto `b` (as a fractional
+    index into `b`, non-decreasing). Each step advances along `a` while its
+    next vertex projects before `b`'s next vertex, else along `b`, so the
+    strip follows the projection whatever the two borders' spacing. The
+    triangles use each arc edge once, in the sense opposite to its own
+    triangle, so the joined surface is consistently oriented.
+    """
+    i = j = 0
+    p, q = len(a) - 1, len(b) - 1
+    triangles = []
+    while i < p or j < q:
+        if j == q or (i < p and position[i + 1] <= j + 0.5):
+            triangles.append((a[i + 1], a[i], b[j]))
+            i += 1
+        else:
+            triangles.append((b[j], b[j + 1], a[i]))
+            j += 1
+    # Where the two arcs meet (the end of a slit), a step would repeat a vertex.
+    return [t for t in triangles if len(set(t)) == 3]
+
+
+def _runs(partner, claimed, part):
+    """Maximal runs of fill edges whose two ends share a partner loop, not yet bridged.
+
+    Returns a list of (first vertex, edge count, partner); a run of all the
+    loop's edges is the whole loop.
+    """
+    m = len(partner)
+    good = ((partner >= 0) & (partner == np.roll(partner, -1)) & ~claimed & (part > 0)
+            & (part == np.roll(part, -1)))
+    if good.all() and (partner == partner[0]).all() and (part == part[0]).all():
+        return [(0, m, int(partner[0]))]
+    runs = []
+    # Start after an edge that breaks the run, so that no run wraps past index 0 unseen.
+    start = int(np.flatnonzero(~good)[0]) + 1 if (~good).any() else 0
+    i = 0
+    while i < m:
+        e = (start + i) % m
+        if not good[e]:
+            i += 1
+            continue
+        length = 1
+        while i + length < m and good[(e + length) % m] and \
+                partner[(e + length) % m] == partner[e] and part[(e + length) % m] == part[e]:
+            length += 1
+        runs.append((e, length, int(partner[e])))
+        i += length
+    return runs
+
+
+def _bridge_run(border, index, first, length, partner, param):
+    """The triangles bridging one run of loop `index` to its partner loop, or None."""
+    loop, other = border.loops[index], border.loops[partner]
+    m, mo = len(loop), len(other)
+    whole = length == m
+    a_idx = (first + np.arange(length + 1)) % m
+    j0 = int(np.rint(param[a_idx[0]])) % mo
+    if whole and partner != index:
+        b_idx = (j0 - np.arange(mo + 1)) % mo
+    else:
+        j1 = int(np.rint(param[a_idx[-1]])) % mo
+        b_idx = (j0 - np.arange((j0 - j1) % mo + 1)) % mo
+    edges_b = b_idx[1:]
+    if border.claimed[partner][edges_b].any():
+        return None
+    if partner == index and np.isin(edges_b, a_idx[:-1]).any():
+        return None  # a slit's two sides would overlap
+    Va, Vb = border.V[loop[a_idx]], border.V[other[b_idx]]
+    length_a = np.linalg.norm(np.diff(Va, axis=0), axis=1).sum()
+    length_b = np.linalg.norm(np.diff(Vb, axis=0), axis=1).sum()
+    # A partner arc far longer or shorter than the run runs the wrong way round.
+    ratio = (length_b + 1e-12) / (length_a + 1e-12)
+    if not (whole and partner != index) and not 0.4 <= ratio <= 2.5:
+        return None
+    border.claimed[index][a_idx[:-1]] = True
+    border.claimed[partner][edges_b] = True
+    # Where each vertex of the run projects onto the partner arc, counted along it.
+    steps = np.diff(param[a_idx])
+    steps = np.mod(steps + 0.5 * mo, mo) - 0.5 * mo  # unwrapped across the loop's index 0
+    position = j0 - (param[a_idx[0]] + np.r_[0.0, np.cumsum(steps)])
+    position = np.maximum.accumulate(np.clip(position, 0, len(b_idx) - 1))
+    if whole and partner != index:
+        position[-1] = len(b_idx) - 1
+    return _zip(loop[a_idx], other[b_idx], position)
+
+
+def _orient_fill_parts(border, JF, fill_part, n_original, tolerance):
+    """Flip the fill parts whose border runs the same way as the break border beside it.
+
+    Beside a seam of two consistently oriented surfaces the two borders run
+    in opposite senses. Returns the triangles with those parts reversed and
+    whether any was.
+    """
+    V = border.V
+    votes = np.zeros(int(fill_part.max(initial=0)) + 1)
+    for index, loop in enumerate(border.loops):
+        part = int(border.part[index][0])
+        if part == 0:
+            continue
+        partner, param = border.partners(index, tolerance)
+        near = np.flatnonzero(partner >= 0)
+        near = near[[border.part[partner[i]][0] == 0 for i in near]]
+        if len(near) == 0:
+            continue
+        tangent = V[loop[(near + 1) % len(loop)]] - V[loop[near - 1]]
+        theirs = []
+        for i in near:
+            other = border.loops[partner[i]]
+            e = int(np.floor(param[i])) % len(other)
+            theirs.append(V[other[(e + 1) % len(other)]] - V[other[e]])
+        agree = np.einsum("ij,ij->i", tangent, np.asarray(theirs))
+        votes[part - 1] += np.sign(agree).sum()
+    flip = votes > 0
+    if not flip.any():
+        return JF, False
+    JF = JF.copy()
+    rows = n_original + np.flatnonzero(flip[fill_part])
+    JF[rows] = JF[rows, ::-1]
+    return JF, True
+
+
+def _bridge_pass(JV, SF, part_of_vertex, tolerance, *, slits_only=False):
+    """One pass over the open borders: the bridge triangles of every run that finds a partner.
+
+    With `slits_only`, only the two sides of one loop holding both the
+    original and fill (a slit a partial bridge left) are bridged.
+    """
+    border = _Border(JV, SF, part_of_vertex)
+    bridges = []
+    for index in range(len(border.loops)):
+        parts = border.part[index]
+        if not (parts > 0).any() or (slits_only and (parts == parts[0]).all()):
+            continue
+        partner, param = border.partners(index, tolerance)
+        if slits_only:
+            partner = np.where(partner == index, partner, -1)
+        for first, length, other in _runs(partner, border.claimed[index], parts):
+            triangles = _bridge_run(border, index, first, length, other, param)
+            if triangles:
+                bridges += triangles
+    return np.asarray(bridges, dtype=np.int64).reshape(-1, 3)
+
+
+def _close_junction_gaps(JV, JF, part_of_vertex, spacing, max_vertices=8):
+    """Fans over the small holes left where bridges of different parts meet.
+
+    Also over the fill's own holes of three or four vertices; the original's
+    own holes are left as they are.
+    """
+    fans = []
+    for loop in boundary_loops(JF, len(JV)):
+        parts = np.unique(part_of_vertex[loop])
+        if len(loop) > max_vertices or not (len(parts) > 1 or (len(loop) <= 4 and parts[0] > 0)):
+            continue
+        perimeter = np.linalg.norm(JV[loop] - JV[np.roll(loop, -1)], axis=1).sum()
+        if perimeter > 2 * max_vertices * spacing:
+            continue
+        fans += [(loop[0], loop[k + 1], loop[k]) for k in range(1, len(loop) - 1)]
+    return np.asarray(fans, dtype=np.int64).reshape(-1, 3)
+
+
+def _non_manifold_rows(F, n_vertices, candidates):
+    """Rows among `candidates` on an edge with more than two triangles or two of one sense."""
+    half = _half_edges(F)
+    rows = np.tile(np.arange(len(F)), 3)
+    directed = half[:, 0] * n_vertices + half[:, 1]
+    undirected = half.min(axis=1) * n_vertices + half.max(axis=1)
+    _, d_inv, d_count = np.unique(directed, return_inverse=True, return_counts=True)
+    _, u_inv, u_count = np.unique(undirected, return_inverse=True, return_counts=True)
+    bad = (d_count[d_inv] > 1) | (u_count[u_inv] > 2)
+    bad_rows = np.zeros(len(F), dtype=bool)
+    bad_rows[rows[bad]] = True
+    return np.flatnonzero(bad_rows & candidates)
+
+
+def _add_manifold(SF, added, n_vertices):
+    """`SF` with the rows `added` appended, less those that would break edge-manifoldness."""
+    SF = np.vstack([SF, added])
+    new = np.arange(len(SF)) >= len(SF) - len(added)
+    dropped = 0
+    for _ in range(8):
+        bad = _non_manifold_rows(SF, n_vertices, new)
+        if len(bad) == 0:
+            break
+        dropped += len(bad)
+        SF, new = np.delete(SF, bad, axis=0), np.delete(new, bad)
+    return SF, dropped
+
+
+def bridge_fill(V, F, fill_V, fill_F, *, tolerance=None, passes=3):
+    """Join an open original and its fill into one surface along the break.
+
+    The fill's triangles lying on the original are dropped; every fill
+    border within `tolerance` of the break border (or of another fill part's
+    border) is then bridged to it with a strip of triangles, walking both
+    borders by arc length (each border edge used once). Further passes bridge
+    the slits that partial bridges leave, and the small gaps where bridges of
+    different parts meet are closed by fans. A last pass bridges what is
+    left of such slits up to three times `tolerance` wide. A border that
+    finds no partner within `tolerance` is left open as it is.
 
     Parameters
     ----------
     V : (n, 3) float
-        Vertices of the (cleaned) original.
+        Vertices of the original (an edge-manifold surface, usually open).
     F : (m, 3) int
         Its triangles.
     fill_V : (k, 3) float
         Vertices of the fill.
     fill_F : (l, 3) int
-        Its triangles.
-    voxel : float, optional
-        Voxel edge length (default: `default_voxel` of the original).
-    progress : callable, optional
-        ``progress(fraction, message)``.
+        Its triangles, oriented like the original (a part oriented the other
+        way is flipped).
+    tolerance : float, optional
+        Largest gap bridged (default: three mean edge lengths).
+    passes : int
+        Bridging passes at `tolerance` (before the slit pass).
 
     Returns
     -------
     stitched : tuple of (p, 3) float and (q, 3) int
-        One closed, edge-manifold, outward-oriented surface.
-    piece : tuple of (a, 3) float and (b, 3) int
-        What the stitched solid adds to the original (the missing piece):
-        the exact difference on the boolean route, a voxel solid otherwise
-        (empty arrays if nothing is added).
-    route : str
-        "boolean" or "voxel".
-    notes : list of str
-
-    Raises
-    ------
-    ValueError
-        If no closed surface could be made (an empty original).
+        One edge-manifold, consistently oriented surface: the original's
+        vertices first, unchanged, then the fill's it uses.
+    summary : dict
+        ``bridged`` share of the original's border length bridged,
+        ``open_loops`` boundary loops left, ``open_share`` their length over
+        the original's border length, ``flipped`` whether a fill part was
+        reversed, ``dropped`` bridge triangles left out to keep it manifold.
     """
-    V = np.asarray(V, dtype=float)
-    F = np.asarray(F, dtype=np.int64)
-    fill_V = np.asarray(fill_V, dtype=float).reshape(-1, 3)
-    fill_F = np.asarray(fill_F, dtype=np.int64).reshape(-1, 3)
-    if len(F) == 0:
-        raise ValueError("nothing to stitch: the original has no triangles")
-    if voxel is None:
-        voxel = default_voxel(V, F)
-    # Never more voxels than MAX_VOXELS over the box.
-    volume = float(np.prod(np.ptp(np.vstack([V, fill_V]), axis=0) + 8 * voxel))
-    voxel = max(float(voxel), (volume / MAX_VOXELS) ** (1.0 / 3.0))
+    n = len(V)
+    edge = float(igl.avg_edge_length(V, F))
+    spacing = max(edge, float(igl.avg_edge_length(fill_V, fill_F)) if len(fill_F) else edge)
+    tolerance = 3.0 * spacing if tolerance is None else float(tolerance)
+    fill_F = _trim_fill(V, F, fill_V, fill_F, clearance=0.5 * edge)
+    fill_part = (igl.facet_components(fill_F)[1] if len(fill_F)
+                 else np.zeros(0, dtype=np.int64))
+    JV = np.vstack([V, fill_V])
+    JF = np.vstack([F, fill_F + n])
+    part_of_vertex = np.zeros(len(JV), dtype=np.int64)
+    part_of_vertex[(fill_F + n).ravel()] = np.repeat(fill_part + 1, 3)
+    SF, flipped = _orient_fill_parts(_Border(JV, JF, part_of_vertex), JF, fill_part, len(F),
+                                     tolerance)
+    dropped = 0
+    for k in range(int(passes) + 1):
+        # The last pass reaches three times as far, but only across slits.
+        last = k == int(passes)
+        bridges = _bridge_pass(JV, SF, part_of_vertex, tolerance * (3.0 if last else 1.0),
+                               slits_only=last)
+        if len(bridges) == 0 and not last:
+            continue
+        SF, lost = _add_manifold(SF, bridges, len(JV))
+        dropped += lost
+    SF, lost = _add_manifold(SF, _close_junction_gaps(JV, SF, part_of_vertex, spacing), len(JV))
+    dropped += lost
+    # Fill vertices no triangle uses go; the original's stay, in order.
+    used = np.zeros(len(JV), dtype=bool)
+    used[:n] = True
+    used[SF.ravel()] = True
+    SV, SF = JV[used], (np.cumsum(used) - 1)[SF]
+    return (SV, SF), _bridge_summary(V, F, SV, SF, flipped, dropped)
+
+
+def _bridge_summary(V, F, SV, SF, flipped, dropped):
+    """What `bridge_fill` reports: the share of the break border bridged and what stayed open."""
+    n = len(V)
+
+    def border_length(X, loops, only_original):
+        total = 0.0
+        for loop in loops:
+            step = np.linalg.norm(X[loop] - X[np.roll(loop, -1)], axis=1)
+            if only_original:
+                step = step[(loop < n) & (np.roll(loop, -1) < n)]
+            total += float(step.sum())
+        return total
+
+    before = border_length(V, boundary_loops(F, n), False)
+    open_loops = boundary_loops(SF, len(SV))
+    still_open = border_length(SV, open_loops, True)
+    return {"bridged": 1.0 - still_open / before if before > 0 else 1.0,
+            "open_loops": len(open_loops),
+            "open_share": border_length(SV, open_loops, False) / before if before > 0 else 0.0,
+            "flipped": flipped, "dropped": dropped}
+
+
+def _stitch_boolean(V, F, fill_V, fill_F, voxel, progress):
+    """The boolean route, or the reason it failed (a str) if manifold3d refuses a solid."""
+    inside, _, axes = _fill_grid(V, F, fill_V, fill_F, voxel, closed=True, progress=progress)
+    try:
+        original = _manifold(V, F)
+        report(progress, 0.5, "stitching: exact union with the original")
+        in_original, _ = _occupancy_grid(V, F, axes)
+        added = inside & ~in_original
+        # Small specks of winding-number noise along the original's surface are no fill.
+        added = ndimage.binary_opening(added)
+        if not added.any():
+            return (V, F), _EMPTY, "boolean", ["stitched: the fill adds nothing to the closed "
+                                               "original"]
+        # Two voxels into the original, so that the union fuses instead of touching.
+        grown = ndimage.binary_dilation(added, iterations=2) & (added | in_original)
+        PV, PF = _surface(grown, axes, voxel)
+        stitched = original + _manifold(PV, PF)
+        piece = stitched - original
+        notes = ["stitched by exact boolean union (manifold3d): the original's surface is kept "
+                 "as it is"]
+        return _from_manifold(stitched), _from_manifold(piece), "boolean", notes
+    except ValueError as err:
+        return f"boolean route failed ({err}): stitched on voxels"
+
+
+_EMPTY = (np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
+
+
+def _fill_grid(V, F, fill_V, fill_F, voxel, *, closed, progress):
+    """Inside of original plus fill on a voxel grid: around the fill only if `closed`."""
     RV = np.vstack([V, fill_V])
     RF = np.vstack([F, fill_F + len(V)])
-    empty = (np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
-    closed = is_closed_manifold(F)
-    if closed and len(fill_F) == 0:
-        return (V, F), empty, "boolean", ["stitched: no fill, the closed original as it is"]
-    # A closed original needs voxels only around the fill; an open one everywhere.
-    lo, hi = (fill_V.min(axis=0), fill_V.max(axis=0)) if closed else (RV.min(axis=0),
-                                                                      RV.max(axis=0))
     if closed:
-        lo, hi = np.maximum(lo - 4 * voxel, RV.min(axis=0)), np.minimum(hi + 4 * voxel,
-                                                                       RV.max(axis=0))
-    _, origin, axes = _grid(lo, hi, voxel)
+        lo = np.maximum(fill_V.min(axis=0) - 4 * voxel, RV.min(axis=0))
+        hi = np.minimum(fill_V.max(axis=0) + 4 * voxel, RV.max(axis=0))
+    else:
+        lo, hi = RV.min(axis=0), RV.max(axis=0)
+    _, _, axes = _grid(lo, hi, voxel)
     report(progress, 0.1, "stitching: inside of original and fill")
     inside, near = _occupancy_grid(RV, RF, axes)
+    return inside, near, axes
 
-    if closed:
-        try:
-            original = _manifold(V, F)
-            report(progress, 0.5, "stitching: exact union with the original")
-            in_original, _ = _occupancy_grid(V, F, axes)
-            added = inside & ~in_original
-            # Small specks of winding-number noise along the original's surface are no fill.
-            added = ndimage.binary_opening(added)
-            if not added.any():
-                return (V, F), empty, "boolean", ["stitched: the fill adds nothing to the "
-                                                  "closed original"]
-            # Two voxels into the original, so that the union fuses instead of touching.
-            grown = ndimage.binary_dilation(added, iterations=2) & (added | in_original)
-            PV, PF = _surface(grown, axes, voxel)
-            stitched = original + _manifold(PV, PF)
-            piece = stitched - original
-            SV, SF = _from_manifold(stitched)
-            notes = ["stitched by exact boolean union (manifold3d): the original's surface "
-                     "is kept as it is"]
-            return (SV, SF), _from_manifold(piece), "boolean", notes
-        except ValueError as err:
-            route_note = f"boolean route failed ({err}): stitched on voxels"
-    else:
-        route_note = ("the original is open (not a closed manifold solid): stitched on "
-                      f"voxels of {voxel:.4g}")
+
+def _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note, progress):
+    """The voxel route: marching cubes of the inside of original plus fill."""
+    inside, near, axes = _fill_grid(V, F, fill_V, fill_F, voxel, closed=False,
+                                    progress=progress)
+    origin = np.array([a[0] for a in axes])
     report(progress, 0.6, "stitching: surface of the solid")
     SV, SF = _surface(inside, axes, voxel)
     if not is_watertight(SF):
@@ -210,5 +638,109 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, progress=None):
     added[tuple(candidates[~covered].T)] = True
     added &= ~_occupancy_grid(V, F, axes)[0] | near
     added = ndimage.binary_opening(added)
-    piece = _surface(added, axes, voxel) if added.any() else empty
+    piece = _surface(added, axes, voxel) if added.any() else _EMPTY
     return (SV, SF), piece, "voxel", [route_note]
+
+
+def _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress):
+    """The bridge route, with notes on what stayed open."""
+    report(progress, 0.1, "stitching: bridging the fill's border to the break's")
+    (SV, SF), summary = bridge_fill(V, F, fill_V, fill_F)
+    notes = [f"stitched by bridging the fill's border to the break's border: "
+             f"{summary['bridged']:.0%} of the original's open border bridged"]
+    if summary["open_loops"]:
+        notes.append(f"{summary['open_loops']} border loop(s) left open as they are (as long "
+                     f"as {summary['open_share']:.0%} of the original's open border): no fill "
+                     "border beside them to bridge to (the vessel's own rim, or damage the "
+                     "fill does not reach)")
+    else:
+        notes.append("the stitched surface is closed (watertight)")
+    if summary["flipped"]:
+        notes.append("a fill part faced the other way and was reversed to match the original")
+    if summary["dropped"]:
+        notes.append(f"{summary['dropped']} bridge triangle(s) left out where they would have "
+                     "made an edge with more than two triangles")
+    piece = _EMPTY
+    if want_piece:
+        report(progress, 0.6, "stitching: the missing piece")
+        piece = missing_piece(SV, SF, V, F, progress=sub_progress(progress, 0.6, 1.0))
+    return (SV, SF), piece, "bridge", notes
+
+
+def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=None):
+    """Join an original and its fill into one mesh along the break.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices of the (cleaned) original.
+    F : (m, 3) int
+        Its triangles.
+    fill_V : (k, 3) float
+        Vertices of the fill.
+    fill_F : (l, 3) int
+        Its triangles.
+    voxel : float, optional
+        Voxel edge length of the boolean and voxel routes (default:
+        `default_voxel` of the original).
+    want_piece : bool
+        Also make the missing piece (the bridge route's costs a voxel pass).
+    progress : callable, optional
+        ``progress(fraction, message)``.
+
+    Returns
+    -------
+    stitched : tuple of (p, 3) float and (q, 3) int
+        One edge-manifold, outward-oriented surface: closed on the boolean
+        and voxel routes, and on the bridge route wherever every break border
+        had a fill border beside it (the notes say what stayed open).
+    piece : tuple of (a, 3) float and (b, 3) int
+        What the stitched solid adds to the original (the missing piece):
+        the exact difference on the boolean route, a voxel solid otherwise
+        (empty arrays if nothing is added or it was not asked for).
+    route : str
+        "boolean" (closed manifold original), "bridge" (open, edge-manifold)
+        or "voxel" (not edge-manifold, or the boolean failed).
+    notes : list of str
+
+    Raises
+    ------
+    ValueError
+        If no surface could be made (an empty original, or no closed voxel
+        surface).
+    """
+    V = np.asarray(V, dtype=float)
+    F = np.asarray(F, dtype=np.int64)
+    fill_V = np.asarray(fill_V, dtype=float).reshape(-1, 3)
+    fill_F = np.asarray(fill_F, dtype=np.int64).reshape(-1, 3)
+    if len(F) == 0:
+        raise ValueError("nothing to stitch: the original has no triangles")
+    closed = is_closed_manifold(F)
+    pinhole_notes = []
+    if not closed:
+        sealed, count = seal_pinholes(V, F)
+        if sealed is not None:
+            F, closed = sealed, True
+            pinhole_notes = [f"closed {count} hole(s) of no area left by dropped degenerate "
+                             "faces: the original is a closed solid"]
+    if len(fill_F) == 0:
+        return (V, F), _EMPTY, "boolean" if closed else "bridge", [
+            "stitched: no fill, the original as it is"]
+    if not closed and is_edge_manifold(F):
+        return _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress)
+    if voxel is None:
+        voxel = default_voxel(V, F)
+    # Never more voxels than MAX_VOXELS over the box.
+    volume = float(np.prod(np.ptp(np.vstack([V, fill_V]), axis=0) + 8 * voxel))
+    voxel = max(float(voxel), (volume / MAX_VOXELS) ** (1.0 / 3.0))
+    if closed:
+        done = _stitch_boolean(V, F, fill_V, fill_F, voxel, progress)
+        if not isinstance(done, str):
+            return (*done[:3], pinhole_notes + done[3])
+        route_note = done
+    else:
+        route_note = ("the original is not edge-manifold: stitched on voxels of "
+                      f"{voxel:.4g}")
+    stitched, piece, route, notes = _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note,
+                                                  progress)
+    return stitched, piece if want_piece else _EMPTY, route, pinhole_notes + notes

@@ -96,8 +96,10 @@ def test_repair_detects_first_and_writes_every_output(broken_file, tmp_path):
     assert "auto repair" in proc.stderr.splitlines()[-1]  # the default mode
     _, F = read_mesh(out)
     _, fill_F = read_mesh(fill)
-    # The repaired mesh is the original with the fill.
-    assert len(fill_F) > 100 and len(F) == len(pot.F) + len(fill_F)
+    # The repaired mesh is the original bridged to the fill (the generated pot is a closed
+    # solid, so one closed surface once the break is bridged all round).
+    assert len(fill_F) > 100 and len(F) > len(pot.F)
+    assert is_watertight(F)
     piece_V, piece_F = read_closed(piece)
     assert is_watertight(piece_F) and signed_volume(piece_V, piece_F) > 0
     root = ElementTree.parse(svg).getroot()

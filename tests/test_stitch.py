@@ -1,4 +1,5 @@
-"""Stitching original and fill into one closed solid: exact booleans for a closed original."""
+"""Stitching original and fill into one mesh: exact booleans for a closed original, bridges
+along the break for an open one, voxels only for a non-manifold one."""
 
 import igl
 import manifold3d
@@ -8,7 +9,14 @@ import pytest
 from core.completion import CompletionReference
 from core.repair import repair
 from core.repair_revolve import signed_volume
-from core.stitch import _from_manifold, _manifold, is_closed_manifold, stitch_fill
+from core.stitch import (
+    _from_manifold,
+    _manifold,
+    boundary_loops,
+    bridge_fill,
+    is_closed_manifold,
+    stitch_fill,
+)
 from core.support import symmetric_support
 from devtools import synthetic
 
@@ -46,14 +54,128 @@ def test_a_closed_original_is_stitched_exactly_into_one_solid(closed_break):
     assert signed_volume(PV, PF) == pytest.approx(added, rel=1e-3)
 
 
-def test_an_open_original_is_stitched_on_voxels_only_when_asked(closed_break):
+R, H = 0.5, 1.0  # the cup of the bridging tests
+
+
+def _angle_height(V):
+    return np.arctan2(V[:, 2], V[:, 0]), V[:, 1]
+
+
+def _cup_with_a_window():
+    """An open cylinder cup (floor, wall, rim) with a window cut out of its wall.
+
+    Returns the cup (V, F) and a fill for the window cut from a cylinder of
+    another triangulation: its border is jagged, short of the window's on
+    three sides and lying over the original on the fourth.
+    """
+    step = 2 * np.pi * R / 96
+    profile = np.vstack([np.column_stack([np.linspace(0, R, 16), np.zeros(16)])[:-1],
+                         np.column_stack([np.full(31, R), np.linspace(0, H, 31)])])
+    V, F, _ = synthetic.revolved_grid(profile, 96)
+    theta, h = _angle_height(V[F].mean(axis=1))
+    window = (theta > 0.3) & (theta < 1.3) & (h > 0.3) & (h < 0.7)
+    V, F = V, F[~window]
+    wall = np.column_stack([np.full(25, R), np.linspace(0.25, 0.75, 25)])
+    fill_V, fill_F, _ = synthetic.revolved_grid(wall, 128)
+    theta, h = _angle_height(fill_V[fill_F].mean(axis=1))
+    margin = 0.3 * step
+    keep = ((theta > 0.2) & (theta < 1.3 - margin / R) & (h > 0.3 + margin)
+            & (h < 0.7 - margin))
+    return (V, F), (fill_V, fill_F[keep])
+
+
+def _assert_one_surface_open_only_at_the_rim(SV, SF):
+    assert igl.is_edge_manifold(SF)[0]
+    half = np.concatenate([SF[:, [0, 1]], SF[:, [1, 2]], SF[:, [2, 0]]])
+    assert len(np.unique(half, axis=0)) == len(half), "not consistently oriented"
+    assert len(np.unique(igl.facet_components(SF)[1])) == 1
+    loops = boundary_loops(SF, len(SV))
+    assert len(loops) == 1
+    assert np.allclose(SV[loops[0], 1], H) and len(loops[0]) == 96
+    # The whole cup's area, floor and wall: no slit, no double surface.
+    area = igl.doublearea(SV, SF).sum() / 2
+    assert area == pytest.approx(2 * np.pi * R * H + np.pi * R**2, rel=0.01)
+
+
+def test_an_open_cup_and_its_fill_are_bridged_into_one_surface_open_only_at_its_rim():
+    (V, F), fill = _cup_with_a_window()
+    assert len(boundary_loops(F, len(V))) == 2  # the rim and the window
+    (SV, SF), piece, route, notes = stitch_fill(V, F, *fill, want_piece=False)
+    assert route == "bridge" and len(piece[1]) == 0
+    assert np.array_equal(SV[: len(V)], V)
+    _assert_one_surface_open_only_at_the_rim(SV, SF)
+    # The rim has no fill border beside it, and the notes say so.
+    rim = 2 * np.pi * R * np.sin(np.pi / 96) / (np.pi / 96)
+    window = sum(np.linalg.norm(V[lp] - V[np.roll(lp, -1)], axis=1).sum()
+                 for lp in boundary_loops(F, len(V))) - rim
+    share = window / (window + rim)
+    assert any(f"{share:.0%} of the original's open border bridged" in n for n in notes)
+    assert any("1 border loop(s) left open" in note for note in notes)
+
+
+def test_a_fill_facing_the_other_way_is_reversed_before_bridging():
+    (V, F), (fill_V, fill_F) = _cup_with_a_window()
+    (SV, SF), summary = bridge_fill(V, F, fill_V, fill_F[:, ::-1])
+    assert summary["flipped"]
+    _assert_one_surface_open_only_at_the_rim(SV, SF)
+
+
+def test_a_fill_out_of_reach_of_the_break_is_left_beside_it_with_a_note():
+    (V, F), (fill_V, fill_F) = _cup_with_a_window()
+    far = fill_V * np.array([1.3, 1.0, 1.3])  # a tenth of the radius outside the wall
+    (SV, SF), _, route, notes = stitch_fill(V, F, far, fill_F, want_piece=False)
+    assert route == "bridge" and igl.is_edge_manifold(SF)[0]
+    assert len(SF) == len(F) + len(fill_F)  # nothing bridged, nothing dropped
+    assert len(boundary_loops(SF, len(SV))) == 3  # rim, window and the fill's own border
+    assert any(" 0% of the original's open border bridged" in note for note in notes)
+    assert any("3 border loop(s) left open" in note for note in notes)
+
+
+def test_an_open_broken_pot_is_stitched_into_one_closed_surface_by_default():
+    intact = synthetic.make_pot("jar", rng=1, n_vertices=6000)
+    broken = synthetic.break_pot(intact, 1, 0.15, rng=2)
+    assert not is_closed_manifold(broken.F)
+    mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
+    result = repair(broken.V, broken.F, broken.axis, mask, stitch="auto", want_piece=True,
+                    rng=0)
+    SV, SF = result.stitched
+    # The generated pot is a closed solid, so a fully bridged break leaves no border.
+    assert is_closed_manifold(SF)
+    assert len(np.unique(igl.facet_components(SF)[1])) == 1
+    assert any("bridging" in note for note in result.notes)
+    assert signed_volume(SV, SF) == pytest.approx(signed_volume(intact.V, intact.F), rel=0.02)
+    assert is_closed_manifold(result.piece[1])
+    with pytest.raises(ValueError, match="stitch"):
+        repair(broken.V, broken.F, broken.axis, mask, stitch="yes")
+
+
+def test_a_closed_fractured_pot_is_stitched_watertight():
+    intact = synthetic.make_pot("vase", rng=3, n_vertices=4000)
+    broken = synthetic.fracture_pot(intact, 1, 0.15, rng=4)
+    assert is_closed_manifold(broken.F)
+    mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
+    reference = CompletionReference(intact.V, intact.F, n_points=40_000, rng=0)
+    before = reference.score(broken.V, broken.F)
+    # Copies and profile (auto), the profile alone (revolve); the benchmark runs every mode.
+    for mode in ("auto", "revolve"):
+        result = repair(broken.V, broken.F, broken.axis, mask, mode=mode, stitch="auto", rng=0)
+        SV, SF = result.stitched
+        assert is_closed_manifold(SF), mode
+        assert any("exact boolean union" in note for note in result.notes), mode
+        assert reference.score(SV, SF) > before, mode
+
+
+def test_a_non_manifold_original_is_stitched_on_voxels_only_when_asked():
     intact = synthetic.make_pot("jar", rng=1, n_vertices=6000)
     broken = synthetic.break_pot(intact, 1, 0.15, rng=2)
     mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
-    auto = repair(broken.V, broken.F, broken.axis, mask, stitch="auto", rng=0)
-    assert auto.stitched is None and any("not stitched" in n for n in auto.notes)
-    (_, SF), piece, route, _ = stitch_fill(broken.V, broken.F, *auto.fill, voxel=0.02)
+    fill = repair(broken.V, broken.F, broken.axis, mask, stitch=False, rng=0).fill
+    # A fin: a third triangle on an edge of the wall.
+    a, b = broken.F[0, :2]
+    V = np.vstack([broken.V, broken.V[[a, b]].mean(axis=0) + np.array([0.0, 0.0, 0.01])])
+    F = np.vstack([broken.F, [[a, b, len(broken.V)]]])
+    assert not igl.is_edge_manifold(F)[0]
+    (_, SF), piece, route, notes = stitch_fill(V, F, *fill, voxel=0.02)
     assert route == "voxel" and is_closed_manifold(SF)
     assert is_closed_manifold(piece[1])
-    with pytest.raises(ValueError, match="stitch"):
-        repair(broken.V, broken.F, broken.axis, mask, stitch="yes")
+    assert any("not edge-manifold" in note for note in notes)
