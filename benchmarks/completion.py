@@ -5,19 +5,29 @@ and with a handle; irregular triangulation, about 50k vertices) are damaged
 in two ways: chunks knocked out (`break_pot`, three levels) and the damage
 of issue 11, made by other breaking processes: a band lost all the way round
 (`break_band`: a neck with a lip sherd left, a base with a foot sherd left, a
-base with nothing below) and several sherds lost (`shatter_pot`). Each broken
+base with nothing below) and several sherds lost (`shatter_pot`). All these
+leave the break open, as a scan of the surface alone would; the "fractured"
+rows are closed broken pots, as real broken pots are scanned with their break
+faces (`fracture_pot`: fragments subtracted by an exact boolean). Each broken
 pot is repaired about the axis and support that `core.detect.detect_axis`
 finds on it, as a restorer would run it (`--axis true` uses the true ones),
-in every mode of `core.repair`. The table gives per damage and handle group
-the median E = vol(O ∩ C) / vol(O ∪ C) of the input and of each mode, the
-median and the worst share of the missing volume won back,
-(E_repair - E_input) / (1 - E_input), how many repairs scored below their
-input, the seconds per repair (without detection), and the missing piece made
-from the auto repair (watertight count, IoU with the part knocked out).
+in every mode of `core.repair`, stitched as the command line's `--out` is
+(``stitch="auto"``). The table gives per damage and handle group the median
+E = vol(O ∩ C) / vol(O ∪ C) of the input and of each mode (on the repaired
+mesh, the input plus its fill, and on the stitched one), the median and the
+worst share of the missing volume won back, (E_repair - E_input) /
+(1 - E_input), how many repairs scored below their input, how many stitched
+outputs are watertight where the input was closed (and, for open inputs, how
+many the bridging closed), the seconds per repair (without detection) and of
+its stitching, and the missing piece made from the auto repair (watertight
+count, IoU with the part knocked out).
 
 Run from the repository root::
 
     python benchmarks/completion.py
+    python benchmarks/completion.py --damage "fractured small" "fractured severe" \
+        --rows-json benchmarks/results/completion_rows_closed.json \
+        --out benchmarks/results/completion_closed.md
 """
 
 from __future__ import annotations
@@ -38,7 +48,15 @@ sys.path.insert(0, str(ROOT))
 from core.completion import CompletionReference, occupancy  # noqa: E402
 from core.repair import MODES, Repairer  # noqa: E402
 from core.repair_revolve import is_watertight  # noqa: E402
-from devtools.synthetic import KINDS, break_band, break_pot, make_pot, shatter_pot  # noqa: E402
+from core.stitch import is_closed_manifold  # noqa: E402
+from devtools.synthetic import (  # noqa: E402
+    KINDS,
+    break_band,
+    break_pot,
+    fracture_pot,
+    make_pot,
+    shatter_pot,
+)
 
 # name: (description, damage(pot, seed) -> broken pot)
 DAMAGE = {
@@ -54,6 +72,10 @@ DAMAGE = {
                                                        rng=seed)),
     "base": ("band 0-0.15 lost, nothing below",
              lambda pot, seed: break_band(pot, -0.06, 0.15, rng=seed)),
+    "fractured small": ("closed, 1 fragment x 0.12 lost",
+                        lambda pot, seed: fracture_pot(pot, 1, 0.12, rng=seed)),
+    "fractured severe": ("closed, 3 fragments x 0.18 lost",
+                         lambda pot, seed: fracture_pot(pot, 3, 0.18, rng=seed)),
 }
 BAND_ROWS = ("neck + lip sherd", "base + foot sherd", "base")
 
@@ -89,12 +111,15 @@ def detected_axis(pot, seed):
 def run_case(pot, level, seed, n_points, detect=True):
     broken = DAMAGE[level][1](pot, seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
-    row = {"vertices": len(broken.V), "e_input": reference.score(broken.V, broken.F)}
+    row = {"vertices": len(broken.V), "e_input": reference.score(broken.V, broken.F),
+           "input_closed": is_closed_manifold(broken.F)}
     if detect:
         axis, mask = detected_axis(broken, seed)
         if axis is None:
             # No axis: nothing is repaired, so each mode scores what the input scores.
             row.update({f"e_{m}": row["e_input"] for m in MODES})
+            row.update({f"e_stitched_{m}": row["e_input"] for m in MODES})
+            row.update({f"watertight_{m}": row["input_closed"] for m in MODES})
             row.update({f"t_{m}": 0.0 for m in MODES}, t_piece=0.0, piece_ok=False,
                        piece_iou=0.0, no_axis=True)
             return row
@@ -105,14 +130,20 @@ def run_case(pot, level, seed, n_points, detect=True):
     for mode in MODES:
         t0 = time.perf_counter()
         try:
-            result = repairer.run(mode=mode, rng=seed, want_piece=mode == "auto")
+            result = repairer.run(mode=mode, rng=seed, want_piece=mode == "auto", stitch="auto")
         except Exception as err:  # a failing repair is a result, not a crash of the benchmark
             row[f"error_{mode}"] = f"{type(err).__name__}: {err}"
             row[f"e_{mode}"], row[f"t_{mode}"] = row["e_input"], float("nan")
+            row[f"e_stitched_{mode}"], row[f"watertight_{mode}"] = row["e_input"], False
             continue
         row[f"t_{mode}"] = time.perf_counter() - t0
         row[f"e_{mode}"] = reference.score(*result.repaired)
+        stitched = result.stitched or result.repaired
+        row[f"e_stitched_{mode}"] = reference.score(*stitched)
+        row[f"watertight_{mode}"] = is_closed_manifold(stitched[1])
+        row[f"t_stitch_{mode}"] = result.timings.get("stitch", float("nan"))
         if mode == "auto":
+            # Stitched, the piece is made with the stitching (in its seconds).
             row["t_piece"] = result.timings.get("piece", float("nan"))
             PV, PF = result.piece
             row["piece_ok"] = len(PF) > 0 and is_watertight(PF)
@@ -123,15 +154,28 @@ def run_case(pot, level, seed, n_points, detect=True):
     return row
 
 
+def _counts(rows, key, where):
+    """'k/n' per mode (auto/rotate/revolve): rows with `key` true among those `where` holds."""
+    chosen = [r for r in rows if where(r) and f"{key}_{MODES[0]}" in r]
+    if not chosen:
+        return "n/a"
+    return "/".join(str(sum(bool(r.get(f"{key}_{m}")) for r in chosen)) for m in MODES) + \
+        f" of {len(chosen)}"
+
+
 def table(results):
     """Markdown table lines, one row per damage and handle group."""
+    slash = "/".join(MODES)
     columns = (["damage", "handles", "pots", "vertices", "E input"]
                + [f"E {m}" for m in MODES]
+               + [f"E stitched {m}" for m in MODES]
                + [f"won back {m}" for m in MODES]
                + [f"worst won back {m}" for m in MODES]
-               + ["below input (" + "/".join(MODES) + ")"]
+               + [f"below input ({slash})", f"stitched below input ({slash})",
+                  f"stitched watertight, where the input was closed ({slash})",
+                  f"open input closed by bridging ({slash})"]
                + [f"s {m}" for m in MODES]
-               + ["s piece", "watertight pieces", "piece IoU"])
+               + [f"s stitch ({slash})", "s piece", "watertight pieces", "piece IoU"])
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for (level, handles), rows in results.items():
         e_in = [r["e_input"] for r in rows]
@@ -140,13 +184,21 @@ def table(results):
         cells = [f"{level} ({DAMAGE[level][0]})", str(handles), str(len(rows)),
                  f"{median([r['vertices'] for r in rows]):.0f}", f"{median(e_in):.3f}"]
         cells += [f"{median([r[f'e_{m}'] for r in rows]):.3f}" for m in MODES]
+        cells += [cell(median([r.get(f"e_stitched_{m}") for r in rows]), ".3f") for m in MODES]
         cells += [cell(median(back[m]), ".2f") for m in MODES]
         cells += [cell(min((b for b in back[m] if np.isfinite(b)), default=float("nan")), ".2f")
                   for m in MODES]
         cells.append("/".join(str(below[m]) for m in MODES))
+        stitched = [r for r in rows if f"e_stitched_{MODES[0]}" in r]
+        cells.append("/".join(str(sum(r[f"e_stitched_{m}"] < r["e_input"] for r in stitched))
+                              for m in MODES) if stitched else "n/a")
+        cells.append(_counts(rows, "watertight", lambda r: r.get("input_closed")))
+        cells.append(_counts(rows, "watertight", lambda r: r.get("input_closed") is False))
         for m in MODES:
             t = [r[f"t_{m}"] for r in rows if np.isfinite(r[f"t_{m}"])]
             cells.append(f"{median(t):.1f} (max {max(t, default=float('nan')):.1f})")
+        cells.append("/".join(cell(median([r.get(f"t_stitch_{m}") for r in rows]), ".1f")
+                              for m in MODES))
         cells += [cell(median([r.get("t_piece") for r in rows]), ".1f"),
                   f"{sum(bool(r.get('piece_ok')) for r in rows)}/{len(rows)}",
                   cell(median([r.get("piece_iou") for r in rows]), ".2f")]
@@ -217,6 +269,8 @@ def main():
     no_axis = sum(bool(r.get("no_axis")) for r in all_rows)
     band = [won_back(r["e_auto"], r["e_input"]) for (level, _), rows in results.items()
             if level in BAND_ROWS for r in rows]
+    closed = [r for r in all_rows if r.get("input_closed") and f"watertight_{MODES[0]}" in r]
+    watertight = {m: sum(bool(r[f"watertight_{m}"]) for r in closed) for m in MODES}
     machine = (f"{os.cpu_count()} cores ({platform.machine()}), Python "
                f"{platform.python_version()}, numpy {np.__version__}, shared with other jobs")
     command = "python benchmarks/completion.py " + " ".join(sys.argv[1:])
@@ -231,12 +285,15 @@ def main():
             f"{args.vertices} vertices, irregular triangulation. Damage: chunks knocked out "
             "(`devtools.synthetic.break_pot`, fragments x radius as a fraction of the diagonal), "
             "sherds lost (`shatter_pot`) and bands lost all round (`break_band`, heights as "
-            "fractions of the pot's height). "
+            "fractions of the pot's height), all with the break left open; fractured: closed "
+            "broken pots, fragments subtracted by an exact boolean (`fracture_pot`). "
             + ("Axis and support: those `core.detect.detect_axis` finds on the broken pot "
                "(a pot with no axis found counts as not repaired). "
                if detect else "Axis: the true one; support: `core.support.symmetric_support`. ")
             + f"E from {args.points} stratified points, winding number occupancy, scoring "
-            "each mode's `repaired` mesh (the input plus its checked fill). Medians per row; "
+            "each mode's `repaired` mesh (the input plus its checked fill) and, as E stitched, "
+            "its stitched mesh (`stitch=\"auto\"`: exact boolean union for a closed input, "
+            "the fill's border bridged to the break's for an open one). Medians per row; "
             "won back = (E_repair - E_input) / (1 - E_input), worst = the lowest in the row; "
             "seconds per repair exclude detection (auto includes its missing piece); the "
             "piece comes from the auto repair (IoU against the intact pot minus the broken "
@@ -246,7 +303,11 @@ def main():
             "",
             "Repairs below their input: "
             + ", ".join(f"{m} {below[m]}" for m in MODES) + f" (of {len(all_rows)} each).",
-            f"Auto on the band-loss rows: median won back {median(band):.2f}.",
+            *([f"Auto on the band-loss rows: median won back {median(band):.2f}."]
+              if band else []),
+            *(["Stitched outputs watertight where the input was closed: "
+               + ", ".join(f"{m} {watertight[m]}/{len(closed)}" for m in MODES) + "."]
+              if closed else []),
             *([f"Detected axes: median error {median(axis_errors):.3f} deg, "
                f"largest {max(axis_errors, default=float('nan')):.3f} deg; "
                f"no axis found on {no_axis} of {len(all_rows)} pots."] if detect else []),
