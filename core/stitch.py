@@ -436,22 +436,34 @@ def _bridge_pass(JV, SF, part_of_vertex, tolerance, *, slits_only=False):
     return np.asarray(bridges, dtype=np.int64).reshape(-1, 3)
 
 
-def _close_junction_gaps(JV, JF, part_of_vertex, spacing, max_vertices=8):
-    """Fans over the small holes left where bridges of different parts meet.
+def _close_small_holes(JV, JF, part_of_vertex, spacing, max_vertices=16):
+    """Triangles over the small holes the bridges leave, where the fill meets the original.
 
-    Also over the fill's own holes of three or four vertices; the original's
-    own holes are left as they are.
+    A small hole with two sides (an arc of the original facing an arc of the
+    fill) is zipped side to side by arc length; a smaller one where more
+    sides meet (bridges of different fill parts), or a hole of three or four
+    vertices in the fill itself, gets a fan. The original's own holes are
+    left as they are.
     """
-    fans = []
+    triangles = []
     for loop in boundary_loops(JF, len(JV)):
-        parts = np.unique(part_of_vertex[loop])
-        if len(loop) > max_vertices or not (len(parts) > 1 or (len(loop) <= 4 and parts[0] > 0)):
-            continue
+        parts = part_of_vertex[loop]
         perimeter = np.linalg.norm(JV[loop] - JV[np.roll(loop, -1)], axis=1).sum()
-        if perimeter > 2 * max_vertices * spacing:
+        if len(loop) > max_vertices or perimeter > 2 * max_vertices * spacing:
             continue
-        fans += [(loop[0], loop[k + 1], loop[k]) for k in range(1, len(loop) - 1)]
-    return np.asarray(fans, dtype=np.int64).reshape(-1, 3)
+        side = parts > 0  # fill or original
+        starts = np.flatnonzero(side != np.roll(side, 1))
+        if len(starts) == 2:
+            loop = np.roll(loop, -starts[0])
+            a, b = loop[: starts[1] - starts[0]], loop[starts[1] - starts[0]:][::-1]
+            ua = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(JV[a], axis=0), axis=1))]
+            ub = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(JV[b], axis=0), axis=1))]
+            position = np.interp(ua / max(ua[-1], 1e-300) * ub[-1], ub, np.arange(len(b)))
+            triangles += _zip(a, b, position)
+        elif len(loop) <= max_vertices // 2 and (len(np.unique(parts)) > 1 or (
+                len(loop) <= 4 and parts[0] > 0)):
+            triangles += [(loop[0], loop[k + 1], loop[k]) for k in range(1, len(loop) - 1)]
+    return np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
 
 
 def _non_manifold_rows(F, n_vertices, candidates):
@@ -489,9 +501,9 @@ def bridge_fill(V, F, fill_V, fill_F, *, tolerance=None, passes=3):
     border within `tolerance` of the break border (or of another fill part's
     border) is then bridged to it with a strip of triangles, walking both
     borders by arc length (each border edge used once). Further passes bridge
-    the slits that partial bridges leave, and the small gaps where bridges of
-    different parts meet are closed by fans. A last pass bridges what is
-    left of such slits up to three times `tolerance` wide. A border that
+    the slits that partial bridges leave, and a last pass reaches three times
+    as far across such slits; the small holes left after that are closed
+    (`_close_small_holes`). A border that
     finds no partner within `tolerance` is left open as it is.
 
     Parameters
@@ -544,7 +556,7 @@ def bridge_fill(V, F, fill_V, fill_F, *, tolerance=None, passes=3):
             continue
         SF, lost = _add_manifold(SF, bridges, len(JV))
         dropped += lost
-    SF, lost = _add_manifold(SF, _close_junction_gaps(JV, SF, part_of_vertex, spacing), len(JV))
+    SF, lost = _add_manifold(SF, _close_small_holes(JV, SF, part_of_vertex, spacing), len(JV))
     dropped += lost
     # Fill vertices no triangle uses go; the original's stay, in order.
     used = np.zeros(len(JV), dtype=bool)
