@@ -215,8 +215,8 @@ def repair_parameters(settings):
     Returns
     -------
     dict
-        `mode`, `want_piece`, `rng`, `stitch` ("auto": one closed solid where the scan is
-        closed) and the chosen mode's options only.
+        `mode`, `want_piece`, `rng`, `stitch` ("auto": the scan stitched to its fill, one
+        closed solid where the scan is closed) and the chosen mode's options only.
     """
     get = settings.get if isinstance(settings, dict) else lambda name: getattr(settings, name)
     mode = get("mode").lower()

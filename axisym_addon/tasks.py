@@ -153,7 +153,8 @@ def repair(arrays, params, progress=None):
     result = core_repair(world(arrays, "V"), arrays["F"], _axis(params),
                          arrays["mask"].astype(bool),
                          progress=progress, **params["repair"])
-    # Stitched into one closed solid where the scan is closed, else the scan with its fill.
+    # Stitched (a closed scan by exact union, an open one bridged along the break), else
+    # (a non-manifold scan) the scan with its fill.
     meshes = {"fill": result.fill, "repaired": result.stitched or result.repaired}
     if result.piece is not None:
         meshes["piece"] = result.piece

@@ -440,10 +440,9 @@ def _close_small_holes(JV, JF, part_of_vertex, spacing, max_vertices=16):
     """Triangles over the small holes the bridges leave, where the fill meets the original.
 
     A small hole with two sides (an arc of the original facing an arc of the
-    fill) is zipped side to side by arc length; a smaller one where more
-    sides meet (bridges of different fill parts), or a hole of three or four
-    vertices in the fill itself, gets a fan. The original's own holes are
-    left as they are.
+    fill) is zipped side to side by arc length; a smaller one (at most half
+    as many vertices) where more sides meet, or in the fill itself, gets a
+    fan. The original's own holes are left as they are.
     """
     triangles = []
     for loop in boundary_loops(JF, len(JV)):
@@ -460,8 +459,7 @@ def _close_small_holes(JV, JF, part_of_vertex, spacing, max_vertices=16):
             ub = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(JV[b], axis=0), axis=1))]
             position = np.interp(ua / max(ua[-1], 1e-300) * ub[-1], ub, np.arange(len(b)))
             triangles += _zip(a, b, position)
-        elif len(loop) <= max_vertices // 2 and (len(np.unique(parts)) > 1 or (
-                len(loop) <= 4 and parts[0] > 0)):
+        elif len(loop) <= max_vertices // 2 and (parts > 0).any():
             triangles += [(loop[0], loop[k + 1], loop[k]) for k in range(1, len(loop) - 1)]
     return np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
 

@@ -996,8 +996,9 @@ def test_repair(session):
     check(on_truth > 0.9, f"only {100 * on_truth:.0f} % of the fill is on the intact surface")
     check(in_gap > 0.5, f"only {100 * in_gap:.0f} % of the fill is in the gap")
     _, rep_F = world_mesh(bpy.data.objects["jug_repaired"])
-    check(len(rep_F) >= 0.99 * len(broken.F) + len(world_mesh(bpy.data.objects["jug_fill"])[1]),
-          "the repaired object is not the original with its fill")
+    check(len(rep_F) > len(broken.F), "the repaired object holds less than the scan")
+    # The generated pot is a closed solid: with its break bridged all round, so is the scan.
+    check(is_watertight(rep_F), "the repaired object is not the scan stitched to its fill")
     piece_V, piece_F = world_mesh(bpy.data.objects["jug_piece"])
     check(is_watertight(piece_F), "the piece is not watertight")
     check(gap_share(piece_V)[0] > 0.5, "the piece is not where the pot is missing")
