@@ -26,7 +26,7 @@ Run from the repository root::
 
     python benchmarks/completion.py
     python benchmarks/completion.py --damage "fractured small" "fractured severe" \
-        --rows-json benchmarks/results/completion_rows_closed.json \
+        --points 100000 --rows-json benchmarks/results/completion_rows_closed.json \
         --out benchmarks/results/completion_closed.md
 """
 
@@ -295,9 +295,10 @@ def main():
             "its stitched mesh (`stitch=\"auto\"`: exact boolean union for a closed input, "
             "the fill's border bridged to the break's for an open one). Medians per row; "
             "won back = (E_repair - E_input) / (1 - E_input), worst = the lowest in the row; "
-            "seconds per repair exclude detection (auto includes its missing piece); the "
-            "piece comes from the auto repair (IoU against the intact pot minus the broken "
-            "one, on the same points).",
+            "seconds per repair exclude detection and include the stitching (auto also its "
+            "missing piece, which is made with the stitching when there is one, so 's piece' "
+            "is then n/a); the piece comes from the auto repair (IoU against the intact pot "
+            "minus the broken one, on the same points).",
             "",
             *lines,
             "",
