@@ -42,10 +42,24 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.common import command, machine, write_result  # noqa: E402
 from core.axis import Axis  # noqa: E402
 from core.normal_line_fit import normal_line_axis_mesh  # noqa: E402
-from core.synthetic import Pot, break_pot, cut_pot, random_pose  # noqa: E402
+from core.synthetic import Pot, add_noise, break_pot, cut_pot, random_pose  # noqa: E402
 
 DATA = ROOT / "benchmarks" / "data" / "real"
 LEVELS = (1.0, 0.5, 0.25)
+# Harder conditions (--hard), each a label and how the scan is damaged:
+# - "15%": cut to 15 % as the levels are (a small piece of the vessel);
+# - "25% noisy": cut to 25 %, then scanner noise along the normals (0.3 of the
+#   mean edge length: a coarse hand-held scanner);
+# - "holes": whole, with 8 small holes knocked through (unscanned patches);
+# - "handle quarter": the quarter of the turn around the handle, from rim to
+#   base (handled scans only): the handle is a large share of what remains.
+HARD = ("15%", "25% noisy", "holes", "handle quarter")
+SCANNER_NOISE = 0.3
+HARD_TEXT = (
+    "Harder conditions instead: '15%' cut to 15 % as above; '25% noisy' cut to 25 %, then "
+    f"noise along the normals of {SCANNER_NOISE:g} of the mean edge length; 'holes' whole "
+    "with 8 small holes knocked through (3 % of the diagonal); 'handle quarter' the quarter "
+    "of the turn centred on the handle, rim to base (handled scans only). ")
 SUCCESS_ANGLE = 2.0  # degrees
 SUCCESS_OFFSET = 0.01  # fraction of the diagonal
 OUTCOMES = ("success", "miss", "no axis", "NaN refusal", "other refusal", "exception")
@@ -90,13 +104,49 @@ def round_significant(V, digits):
     return np.char.mod(f"%.{digits}g", V).astype(float)
 
 
+def handle_quarter(scan):
+    """The quarter of the turn about the reference axis centred on the handle.
+
+    The handle is where the surface stands out farthest from the body: the
+    vertex whose distance from the axis most exceeds the median at its height.
+    """
+    axis = scan.axis
+    d = scan.V - axis.point
+    h = d @ axis.direction
+    radial = d - np.outer(h, axis.direction)
+    r = np.linalg.norm(radial, axis=1)
+    bins = np.clip(((h - h.min()) / np.ptp(h) * 20).astype(int), 0, 19)
+    median = np.array([np.median(r[bins == b]) if np.any(bins == b) else 0.0
+                       for b in range(20)])
+    e1 = radial[np.argmax(r - median[bins])]
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis.direction, e1)
+    C = scan.V[scan.F].mean(axis=1) - axis.point
+    theta = np.arctan2(C @ e2, C @ e1)
+    keep = np.abs(theta) < np.pi / 4
+    used, F = np.unique(scan.F[keep], return_inverse=True)
+    return Pot(V=scan.V[used], F=F.reshape(-1, 3), axis=axis, handle=scan.handle[used],
+               name=f"{scan.name}, handle quarter")
+
+
 def make_case(scan, level, rng, digits=6):
     """The scan cut to about `level` of its area (as `axis_accuracy.make_case`), posed.
 
-    `digits` > 0 rounds the posed coordinates to that many significant digits.
+    `level` is a fraction of the area or one of the `HARD` labels. `digits`
+    > 0 rounds the posed coordinates to that many significant digits.
     """
     area = igl.doublearea(scan.V, scan.F).sum()
-    if level < 1.0:
+    if level == "handle quarter":
+        scan = handle_quarter(scan)
+    elif level == "holes":
+        scan = break_pot(scan, fragments=8, size=0.03, rng=rng)
+    elif isinstance(level, str):
+        keep = {"15%": 0.15, "25% noisy": 0.25}[level]
+        scan = cut_pot(scan, keep=keep + 0.01, rng=rng)
+        scan = break_pot(scan, fragments=1, size=0.08, rng=rng)
+        if level == "25% noisy":
+            scan = add_noise(scan, SCANNER_NOISE, rng=rng)
+    elif level < 1.0:
         scan = cut_pot(scan, keep=min(0.95, level + 0.01), rng=rng)
         scan = break_pot(scan, fragments=1, size=0.08, rng=rng)
     kept = igl.doublearea(scan.V, scan.F).sum() / area
@@ -141,9 +191,15 @@ def _run_case(methods, record, level, posed, kept, rngs, cases, progress):
                       "handle": record["handle"], "level": level, "kept": kept,
                       "vertices": len(posed.V), "method": m, "outcome": outcome,
                       "angle": angle, "offset": offset, "detail": detail, "seconds": seconds})
-    label = "as given" if level is None else f"{level:.0%}"
+    label = _label(level)
     progress(f"{record['file']:28s} {label:>8s} {len(posed.V):6d} v  " + "  ".join(
         f"{c['method']}: {c['outcome']}" for c in cases[-len(methods):]))
+
+
+def _label(level):
+    if level is None:
+        return "as given"
+    return level if isinstance(level, str) else f"{level:.0%}"
 
 
 def run(records, names, levels, seed, data=DATA, digits=6, regression=(), progress=print):
@@ -156,11 +212,13 @@ def run(records, names, levels, seed, data=DATA, digits=6, regression=(), progre
     for si, record in enumerate(records):
         scan = load_scan(record, data)
         for li, level in enumerate(levels):
+            if level == "handle quarter" and not record["handle"]:
+                continue
             rng = np.random.default_rng([seed, si, li])
             try:
                 posed, kept = make_case(scan, level, rng, digits)
             except ValueError as err:  # the cut left nothing usable: say so, count nothing
-                progress(f"{record['file']} at {level:.0%}: no case ({err})")
+                progress(f"{record['file']} at {_label(level)}: no case ({err})")
                 continue
             _run_case(methods, record, level, posed, kept, [seed, si, li, 1], cases, progress)
     for ri, record in enumerate(regression):
@@ -196,7 +254,7 @@ def table(rows):
              "|---" * 15 + "|"]
     for r in rows:
         lines.append(
-            f"| {r['method']} | {'as given' if r['level'] is None else format(r['level'], '.0%')} "
+            f"| {r['method']} | {_label(r['level'])} "
             f"| {r['kept']:.0%} | {r['vertices']} "
             f"| {r['cases']} | {r['success'] / r['cases']:.0%} ({r['success']}) | {r['miss']} "
             f"| {r['no axis']} | {r['NaN refusal']} | {r['other refusal']} | {r['exception']} "
@@ -211,7 +269,7 @@ def failures(cases):
         if c["outcome"] != "success":
             lines.append(f"- {c['method']}, {c['scan']} ({c['kind']}"
                          f"{', handle' if c['handle'] else ''}) "
-                         + ("as given" if c["level"] is None else f"at {c['level']:.0%}")
+                         + ("as given" if c["level"] is None else f"at {_label(c['level'])}")
                          + ", "
                          f"{c['vertices']} vertices: {c['outcome']}: {c['detail']}")
     return "\n".join(lines) if lines else "None."
@@ -227,6 +285,8 @@ def main(argv=None):
                         help=f"comma-separated: {', '.join(METHODS)}")
     parser.add_argument("--levels", default=",".join(f"{lv:g}" for lv in LEVELS),
                         help="comma-separated fractions of the surface kept")
+    parser.add_argument("--hard", action="store_true",
+                        help=f"the harder conditions instead of the levels: {', '.join(HARD)}")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--digits", type=int, default=6,
                         help="significant digits of the posed coordinates (0: no rounding)")
@@ -255,11 +315,15 @@ def main(argv=None):
         if missing:
             parser.error(f"no such scans: {', '.join(missing)}")
         records = [r for r in records if Path(r["file"]).stem in wanted]
+    if args.hard:
+        levels = HARD
     out = args.out or ROOT / "benchmarks" / "results" / (
-        "real_scans_quick.md" if args.quick else "real_scans.md")
+        ("real_scans_hard" if args.hard else "real_scans") + ("_quick" if args.quick else "")
+        + ".md")
 
     start = time.perf_counter()
-    cases = run(records, names, levels, args.seed, args.data, args.digits, regression)
+    cases = run(records, names, levels, args.seed, args.data, args.digits,
+                () if args.hard else regression)
     wall = time.perf_counter() - start
     rows = summary(cases, names, levels)
     text = table(rows)
@@ -278,6 +342,7 @@ def main(argv=None):
         "posed at random and "
         + (f"rounded to {args.digits} significant digits. " if args.digits > 0 else
            "not rounded. ")
+        + (HARD_TEXT if args.hard else "")
         + "Rows 'as given': the scans kept exactly as reported (the flower pot of issue 8), "
         "without cut, pose or rounding. Success: angle < "
         f"{SUCCESS_ANGLE:g} deg and offset < {100 * SUCCESS_OFFSET:g} % of the diagonal. "
@@ -286,7 +351,6 @@ def main(argv=None):
         "scan.\n\n"
         f"{text}\n\n## Cases that did not succeed\n\n{failures(cases)}\n")
     write_result(out, body)
-    print(f"written to {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}")
 
 
 if __name__ == "__main__":

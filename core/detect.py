@@ -63,6 +63,7 @@ PAPER_PARAMETERS = {
     "k": 200,
     "hypotheses": 500,
     "ransac_threshold": 0.005,
+    "ransac_preselect": None,
     "orientation_alpha": 0.005,
     "orientation_beta": 0.01,
     "orientation_min_size": 10,
@@ -86,6 +87,7 @@ DEFAULT_PARAMETERS = {
     "axial_alpha": 0.02,
     "axial_beta": 0.04,
     "support_measure": "coverage",
+    "ransac_preselect": 48,
     "refine_circles": True,
     "refine_axis": True,
     "normal_line_candidate": True,
@@ -118,6 +120,10 @@ COARSE_ABOVE_FACTOR = 2
 # MAX_PIECE_OFFSET_SD (standard error, fraction of the diagonal). Measured on
 # synthetic sherds: a fifth of a vessel 0.1-0.2 %, a twentieth several per cent.
 PIECE_EXTENT = 0.5
+# A candidate axis this close to one already refined (degrees, fraction of
+# the diagonal) is not refined again: both land on the same axis.
+SAME_START_DEG = 0.5
+SAME_START_OFFSET = 0.005
 # Meridian tolerance (degrees) of the check that a refinement improved the axis.
 TIGHT_TOLERANCE_DEG = 2.0
 MAX_PIECE_OFFSET_SD = 0.006
@@ -408,7 +414,7 @@ class AxisDetector:
         circles = ransac_circles(
             V, neighbours, params["ransac_threshold"] * diag,
             hypotheses=params["hypotheses"], max_radius=diag,
-            refine=params["refine_circles"], rng=rng,
+            refine=params["refine_circles"], preselect=params["ransac_preselect"], rng=rng,
             progress=sub_progress(progress, 0.5, 0.85))
         check_finite("circles", centres=circles.centers[circles.valid],
                      normals=circles.normals[circles.valid], radii=circles.radii[circles.valid])
@@ -437,14 +443,25 @@ class AxisDetector:
 
     def _best_candidate(self, work, candidates, areas, params, support_args, rng, progress,
                         watch):
-        """(source, axis, fit) of the candidate most consistent with `work`, each refined."""
+        """(source, axis, fit) of the candidate most consistent with `work`, each refined.
+
+        A candidate that starts next to an axis already refined (within
+        `SAME_START_DEG` and `SAME_START_OFFSET`) would settle on the same
+        axis: it is not refined again.
+        """
         best = None
+        refined = []
         for source, axis in candidates.items():
+            if any(axis.angle_to(done) < SAME_START_DEG
+                   and axis.offset_to(done, work.bbox_centre) < SAME_START_OFFSET * work.diag
+                   for done in refined):
+                continue
             fit = axis_fit(work.V, work.normals, areas, axis, scale=work.diag)
             if params["refine_axis"]:
                 report(progress, 0.9, "refining the axis")
                 axis, fit = self._refine(work, axis, fit, support_args, rng)
                 watch.lap("refinement")
+                refined.append(axis)
             if best is None or fit.consistency > best[2].consistency:
                 best = (source, axis, fit)
         return best
@@ -592,6 +609,7 @@ def detect_axis(V, F, *, method="default", rng=None, progress=None, **parameters
     **parameters
         Overrides of the method's parameters (`METHODS[method]`): descriptor,
         samples, k, hypotheses, ransac_threshold (fraction of the diagonal),
+        ransac_preselect (points each hypothesis is first scored on; None: all),
         orientation_alpha/beta/min_size, axial_alpha/beta (fractions of the
         diagonal)/min_size, support_lambda, support_measure,
         support_threshold, refine_circles, refine_axis, min_confidence,

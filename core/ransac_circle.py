@@ -43,6 +43,10 @@ class Circles:
         return Circles(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
 
 
+# Hypotheses re-scored on all points after the preselection (`preselect`).
+FINALISTS = 8
+
+
 def circle_through(a, b, c):
     """Circles through three points, for stacks of triples.
 
@@ -98,6 +102,47 @@ def circle_distances(P, centers, radii, normals):
     return np.sqrt(z * z + (rho - radii[..., None]) ** 2)
 
 
+def circle_votes(P, centers, radii, normals, threshold):
+    """Number of points within `threshold` of each circle, for a batch.
+
+    The same test as ``circle_distances(...) < threshold`` without its two
+    square roots: with d the distance of a point from the centre, z its
+    height over the circle's plane and rho = sqrt(d^2 - z^2), the point is
+    within t when d^2 + r^2 - t^2 < 2 r rho, i.e. when the left side is
+    negative or its square is below 4 r^2 rho^2.
+
+    Parameters
+    ----------
+    P : (b, k, 3) float
+    centers, normals : (b, h, 3) float
+    radii : (b, h) float
+    threshold : float
+
+    Returns
+    -------
+    (b, h) int
+    """
+    Pt = P.transpose(0, 2, 1)
+    qc = np.matmul(centers, Pt)
+    z = np.matmul(normals, Pt)
+    z -= np.einsum("bhi,bhi->bh", centers, normals)[..., None]
+    # d^2 = |q|^2 - 2 q.c + |c|^2, kept in qc.
+    qc *= -2
+    qc += np.einsum("bki,bki->bk", P, P)[:, None, :]
+    qc += np.einsum("bhi,bhi->bh", centers, centers)[..., None]
+    np.maximum(qc, 0, out=qc)
+    r2 = (radii * radii)[..., None]
+    z *= z
+    np.subtract(qc, z, out=z)  # rho^2
+    np.maximum(z, 0, out=z)
+    z *= 4 * r2
+    qc += r2 - threshold * threshold  # d^2 + r^2 - t^2
+    inside = qc < 0
+    qc *= qc
+    inside |= qc < z
+    return np.count_nonzero(inside, axis=2)
+
+
 def fit_circle_lsq(P):
     """Least-squares circle through points: plane by SVD, then an algebraic circle fit in it.
 
@@ -135,6 +180,7 @@ def ransac_circles(
     hypotheses=500,
     max_radius=np.inf,
     refine=False,
+    preselect=None,
     batch=32,
     rng=None,
     progress=None,
@@ -156,6 +202,12 @@ def ransac_circles(
     refine : bool
         Re-fit the winner to its inliers by least squares and keep the
         re-fit when it has at least as many votes. Not in the paper.
+    preselect : int or None
+        Score every hypothesis first on this many random points of its set,
+        then only the best `FINALISTS` on all of them (preemptive RANSAC;
+        not in the paper). With 48 of 200 points this cuts the cost about
+        threefold while the winner keeps its votes (see the tests); None
+        scores every hypothesis on every point, as the paper does.
     batch : int
         Sets processed per batched product (memory ~ batch x hypotheses x k).
     rng : None, int or numpy.random.Generator
@@ -188,7 +240,14 @@ def ransac_circles(
         rows = np.arange(b)[:, None]
         c, r, nrm = circle_through(P[rows, ia], P[rows, ib], P[rows, ic])
         usable = (ic != ia) & (ic != ib) & (r < max_radius) & np.any(nrm != 0, axis=-1)
-        votes = (circle_distances(P, c, r, nrm) < threshold).sum(axis=2)
+        t = np.float32(threshold)
+        if preselect is not None and preselect < k and FINALISTS < hypotheses:
+            sub = rng.choice(k, int(preselect), replace=False)
+            rough = circle_votes(P[:, sub], c, r, nrm, t)
+            rough[~usable] = -1
+            top = np.argpartition(-rough, FINALISTS - 1, axis=1)[:, :FINALISTS]
+            c, r, nrm, usable = c[rows, top], r[rows, top], nrm[rows, top], usable[rows, top]
+        votes = circle_votes(P, c, r, nrm, t)
         votes[~usable] = -1
         best = np.argmax(votes, axis=1)
         sel = np.arange(b)

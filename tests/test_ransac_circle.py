@@ -1,7 +1,13 @@
 import numpy as np
 import pytest
 
-from core.ransac_circle import circle_distances, circle_through, fit_circle_lsq, ransac_circles
+from core.ransac_circle import (
+    circle_distances,
+    circle_through,
+    circle_votes,
+    fit_circle_lsq,
+    ransac_circles,
+)
 
 
 def arc_points(rng, center, normal, radius, n, span=np.pi, noise=0.0):
@@ -25,6 +31,46 @@ def test_distance_to_circle():
     P = np.array([[[2.0, 0, 0], [0, 0, 3], [0, 0, 0]]])
     d = circle_distances(P, np.zeros((1, 1, 3)), np.ones((1, 1)), np.array([[[0, 0, 1.0]]]))
     assert np.allclose(d[0, 0], [1, np.sqrt(1 + 9), 1])
+
+
+def test_votes_count_the_points_within_the_threshold_without_square_roots():
+    rng = np.random.default_rng(2)
+    P = rng.normal(size=(4, 60, 3))
+    centres = rng.normal(size=(4, 30, 3))
+    normals = rng.normal(size=(4, 30, 3))
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    radii = rng.uniform(0.01, 2.0, size=(4, 30))
+    for threshold in (0.05, 0.3, 1.5):  # 1.5 exceeds some radii: the negative branch
+        expected = (circle_distances(P, centres, radii, normals) < threshold).sum(axis=2)
+        assert np.array_equal(circle_votes(P, centres, radii, normals, threshold), expected)
+
+
+def _arcs_among_outliers(seed, count=40):
+    rng = np.random.default_rng(seed)
+    sets, truth = [], []
+    for _ in range(count):
+        normal = rng.normal(size=3)
+        center = rng.normal(size=3)
+        P = arc_points(rng, center, normal, rng.uniform(0.3, 1), 200, span=np.pi / 2, noise=0.002)
+        outliers = rng.random(200) < 0.4
+        P[outliers] = center + rng.normal(size=(outliers.sum(), 3))
+        sets.append(P)
+        truth.append((center, normal / np.linalg.norm(normal)))
+    return np.concatenate(sets), np.arange(200 * count).reshape(count, 200), truth
+
+
+def test_preselection_finds_circles_with_as_many_votes():
+    X, Q, truth = _arcs_among_outliers(5)
+    full = ransac_circles(X, Q, 0.01, rng=1)
+    quick = ransac_circles(X, Q, 0.01, preselect=48, rng=1)
+    assert quick.valid.all()
+    # The preselected winner is one of 8 finalists, not the best of all 500:
+    # nearly as many votes, and on the true circle.
+    assert np.median(quick.inliers / full.inliers) > 0.97
+    errors = [np.degrees(np.arccos(min(1, abs(n @ t[1])))) for n, t in zip(quick.normals, truth,
+                                                                          strict=True)]
+    assert np.median(errors) < 2.0
+    assert all(np.linalg.norm(c - t[0]) < 0.05 for c, t in zip(quick.centers, truth, strict=True))
 
 
 def test_ransac_recovers_arcs_among_outliers():
