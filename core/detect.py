@@ -63,6 +63,7 @@ PAPER_PARAMETERS = {
     "k": 200,
     "hypotheses": 500,
     "ransac_threshold": 0.005,
+    "ransac_preselect": None,
     "orientation_alpha": 0.005,
     "orientation_beta": 0.01,
     "orientation_min_size": 10,
@@ -86,6 +87,7 @@ DEFAULT_PARAMETERS = {
     "axial_alpha": 0.02,
     "axial_beta": 0.04,
     "support_measure": "coverage",
+    "ransac_preselect": 48,
     "refine_circles": True,
     "refine_axis": True,
     "normal_line_candidate": True,
@@ -118,6 +120,10 @@ COARSE_ABOVE_FACTOR = 2
 # MAX_PIECE_OFFSET_SD (standard error, fraction of the diagonal). Measured on
 # synthetic sherds: a fifth of a vessel 0.1-0.2 %, a twentieth several per cent.
 PIECE_EXTENT = 0.5
+# A candidate axis this close to one already refined (degrees, fraction of
+# the diagonal) is not refined again: both land on the same axis.
+SAME_START_DEG = 0.5
+SAME_START_OFFSET = 0.005
 # Meridian tolerance (degrees) of the check that a refinement improved the axis.
 TIGHT_TOLERANCE_DEG = 2.0
 MAX_PIECE_OFFSET_SD = 0.006
@@ -129,6 +135,10 @@ MAX_PIECE_OFFSET_SD = 0.006
 # an axis 2-8 deg off at confidence 1 (benchmarks/sherds.py).
 MAX_PIECE_ANGLE_SD = 1.0
 MAX_PIECE_SPREAD = 0.01
+# The jackknife check covers surfaces up to this share of the turn: two real
+# scans cut to 25 % with scanner noise spanned 0.53 and got axes 2.0 and
+# 3.6 deg off at confidence 0.9-1 (jackknife: 1.5 deg).
+JACKKNIFE_EXTENT = 0.75
 
 
 @dataclass
@@ -165,8 +175,8 @@ class DetectionResult:
     n_vertices, n_faces : int
         Size of the input mesh.
     uncertainty : dict or None
-        For a piece spanning less than half a turn: standard errors of the
-        axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
+        For a piece spanning less than three quarters of the turn: standard
+        errors of the axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
         (the offset in the input's units, near the piece); None otherwise.
     """
 
@@ -408,7 +418,7 @@ class AxisDetector:
         circles = ransac_circles(
             V, neighbours, params["ransac_threshold"] * diag,
             hypotheses=params["hypotheses"], max_radius=diag,
-            refine=params["refine_circles"], rng=rng,
+            refine=params["refine_circles"], preselect=params["ransac_preselect"], rng=rng,
             progress=sub_progress(progress, 0.5, 0.85))
         check_finite("circles", centres=circles.centers[circles.valid],
                      normals=circles.normals[circles.valid], radii=circles.radii[circles.valid])
@@ -437,14 +447,25 @@ class AxisDetector:
 
     def _best_candidate(self, work, candidates, areas, params, support_args, rng, progress,
                         watch):
-        """(source, axis, fit) of the candidate most consistent with `work`, each refined."""
+        """(source, axis, fit) of the candidate most consistent with `work`, each refined.
+
+        A candidate that starts next to an axis already refined (within
+        `SAME_START_DEG` and `SAME_START_OFFSET`) would settle on the same
+        axis: it is not refined again.
+        """
         best = None
+        refined = []
         for source, axis in candidates.items():
+            if any(axis.angle_to(done) < SAME_START_DEG
+                   and axis.offset_to(done, work.bbox_centre) < SAME_START_OFFSET * work.diag
+                   for done in refined):
+                continue
             fit = axis_fit(work.V, work.normals, areas, axis, scale=work.diag)
             if params["refine_axis"]:
                 report(progress, 0.9, "refining the axis")
                 axis, fit = self._refine(work, axis, fit, support_args, rng)
                 watch.lap("refinement")
+                refined.append(axis)
             if best is None or fit.consistency > best[2].consistency:
                 best = (source, axis, fit)
         return best
@@ -526,20 +547,26 @@ class AxisDetector:
         return (axis, after) if tight[1] >= tight[0] else (start, fit)
 
     def _refine_piece(self, axis, fit, support_args, rng):
-        """Profile refinement of the axis of a piece covering less than half the circle.
+        """Profile refinement and jackknife check of the axis of a piece.
 
-        Returns the axis and fit kept, a refusal reason when the piece leaves
-        the axis too uncertain (else None), and the axis' `AxisSpread` (None
-        for a surface spanning half a turn or more, whose axis is well fixed).
+        A supported surface spanning less than `PIECE_EXTENT` of the turn is
+        refined on its wall profile; one spanning less than
+        `JACKKNIFE_EXTENT` gets the jackknife check. Returns the axis and fit
+        kept, a refusal reason when the piece leaves the axis too uncertain
+        (else None), and the axis' `AxisSpread` (None for larger surfaces,
+        whose axis is well fixed).
         """
         full = self.full
         s = full.support(axis, **support_args)
-        if angular_extent(full.V, axis, s.mask) >= PIECE_EXTENT:
+        extent = angular_extent(full.V, axis, s.mask)
+        if extent >= JACKKNIFE_EXTENT:
             return axis, fit, None, None
         areas = full.support_helper(**support_args).weights
         weights = s.values * s.mask * areas
-        profile = refine_axis_profile(full.V, full.normals, axis, weights, scale=full.diag,
-                                      rng=rng)
+        profile = None
+        if extent < PIECE_EXTENT:
+            profile = refine_axis_profile(full.V, full.normals, axis, weights,
+                                          scale=full.diag, rng=rng)
         if profile is not None and profile.offset_sd > MAX_PIECE_OFFSET_SD:
             return axis, fit, (
                 "the piece is too small or too flat: its surface leaves the axis position "
@@ -592,6 +619,7 @@ def detect_axis(V, F, *, method="default", rng=None, progress=None, **parameters
     **parameters
         Overrides of the method's parameters (`METHODS[method]`): descriptor,
         samples, k, hypotheses, ransac_threshold (fraction of the diagonal),
+        ransac_preselect (points each hypothesis is first scored on; None: all),
         orientation_alpha/beta/min_size, axial_alpha/beta (fractions of the
         diagonal)/min_size, support_lambda, support_measure,
         support_threshold, refine_circles, refine_axis, min_confidence,
