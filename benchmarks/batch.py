@@ -7,7 +7,8 @@ shared machine, not absolute seconds):
   repair (goal: >= 1000 scans/hour/core detect only);
 - scaling: `jobs=1` against `jobs=2` (goal >= 1.8x on 2 cores) and a Dask
   `LocalCluster` of 2 single-thread workers against the process pool
-  (goal: within 10 %);
+  (goal: within 10 %), with Dask's default settings and with the workers'
+  profiler off;
 - overhead of the batch layer: a `jobs=1` batch against the sum of the same
   scans' `read_mesh` + `detect_axis` times in one plain process, and
   against one `python -m core detect` process per scan (goal < 5 % over the
@@ -68,7 +69,8 @@ def cpu_seconds():
 
 
 class Timer:
-    """Wall and CPU seconds (this process and the children it waited for) of a block."""
+    """Wall and CPU seconds (this process and the children it waited for) of a block,
+    and the 1-minute load average at its end (other work on the machine shows there)."""
 
     def __enter__(self):
         self.wall, self.cpu = time.perf_counter(), cpu_seconds()
@@ -77,6 +79,7 @@ class Timer:
     def __exit__(self, *exc):
         self.wall = time.perf_counter() - self.wall
         self.cpu = cpu_seconds() - self.cpu
+        self.load = os.getloadavg()[0]
 
 
 def timed_batch(paths, out, **options):
@@ -116,35 +119,55 @@ def cli_detect(paths, folder):
 
 
 def process_tree_cpu_seconds():
-    """User + system CPU seconds of this process and of every live process below it."""
+    """User + system CPU seconds of this process, its children and their children (live ones).
+
+    Returns
+    -------
+    dict
+        ``self``, ``children`` (the Dask workers) and ``grandchildren`` (their scan processes).
+    """
     import psutil
 
-    total = 0.0
+    def seconds(processes):
+        total = 0.0
+        for process in processes:
+            try:
+                times = process.cpu_times()
+            except psutil.NoSuchProcess:
+                continue
+            total += times.user + times.system
+        return total
+
     me = psutil.Process()
-    for process in (me, *me.children(recursive=True)):
-        try:
-            times = process.cpu_times()
-        except psutil.NoSuchProcess:
-            continue
-        total += times.user + times.system
-    return total
+    children = me.children()
+    grandchildren = [g for child in children for g in child.children(recursive=True)]
+    return {"self": seconds([me]), "children": seconds(children),
+            "grandchildren": seconds(grandchildren)}
 
 
-def dask_batch(folder, out):
+def dask_batch(folder, out, profiler=True):
     """A batch on a 2-worker LocalCluster (started before the timing, as a cluster would be).
+
+    ``profiler=False`` turns the Dask workers' statistical profiler off, as
+    the README's worker command does.
 
     CPU: this process (client, scheduler, nannies), the Dask workers and the
     scan processes they start, read while all are alive; so it includes
     starting the scan processes, as the pool's CPU includes starting its
     workers.
     """
+    import dask
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with dask.config.set({"distributed.worker.profile.enabled": profiler}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                         dashboard_address=None) as cluster:
         before = process_tree_cpu_seconds()
         timer, rows = timed_batch([folder], out, scheduler=cluster.scheduler_address)
-        timer.cpu = process_tree_cpu_seconds() - before
+        after = process_tree_cpu_seconds()
+    parts = {name: after[name] - before[name] for name in after}
+    timer.cpu = sum(parts.values())
+    timer.scans_cpu = parts["grandchildren"]
     return timer, rows
 
 
@@ -167,6 +190,7 @@ def main():
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[name] = "1"  # this process' own (baseline) runs: one BLAS thread, as workers
 
+    began = time.perf_counter()
     load_before = os.getloadavg()
     lines = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -183,11 +207,13 @@ def main():
         one, rows = timed_batch([scans], tmp / "jobs1", jobs=1)
         two, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
         on_dask, dask_rows = dask_batch(scans, tmp / "dask")
+        quiet_dask, quiet_rows = dask_batch(scans, tmp / "dask_quiet", profiler=False)
         resumed, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
         repair_paths = paths[:args.repair_scans]
         repair_one, _ = timed_batch(repair_paths, tmp / "repair", jobs=1, repair="rotate")
         same = [{k: v for k, v in r.items() if k != "seconds"} for r in rows] == \
-            [{k: v for k, v in r.items() if k != "seconds"} for r in dask_rows]
+            [{k: v for k, v in r.items() if k != "seconds"} for r in dask_rows] == \
+            [{k: v for k, v in r.items() if k != "seconds"} for r in quiet_rows]
     load_after = os.getloadavg()
 
     n, m = len(paths), len(repair_paths)
@@ -197,14 +223,20 @@ def main():
         per_cpu = 3600 * count / timer.cpu if timer.cpu > 0 else float("nan")
         per_wall = 3600 * count / timer.wall / cores if timer.wall > 0 else float("nan")
         return (f"| {name} | {count} | {timer.wall:.1f} | {timer.cpu:.1f} | {per_wall:.0f} | "
-                f"{per_cpu:.0f} | {compared} |")
+                f"{per_cpu:.0f} | {timer.load:.1f} | {compared} |")
 
     lines.append(line("detect only, jobs 1", n, one, 1))
     lines.append(line("detect only, jobs 2", n, two, 2, f"wall: {one.wall / two.wall:.2f}x "
                       "faster than jobs 1"))
+    def against_pool(timer):
+        return (f"wall {timer.wall / two.wall:.2f}x, CPU {timer.cpu / two.cpu:.2f}x jobs 2, "
+                f"of which its scan processes {timer.scans_cpu / two.cpu:.2f}x (the rest: "
+                "scheduler, nannies, Dask workers, client)")
+
     lines.append(line("detect only, Dask LocalCluster (2 workers x 1 thread)", n, on_dask, 2,
-                      f"wall {on_dask.wall / two.wall:.2f}x, CPU {on_dask.cpu / two.cpu:.2f}x "
-                      f"jobs 2; summary {'equal' if same else 'DIFFERENT'}"))
+                      f"{against_pool(on_dask)}; summary {'equal' if same else 'DIFFERENT'}"))
+    lines.append(line("detect only, the same, Dask worker profiler off", n, quiet_dask, 2,
+                      against_pool(quiet_dask)))
     lines.append(line("resumed (all done), jobs 2", n, resumed, 2))
     lines.append(line("detect + rotate repair, jobs 1", m, repair_one, 1))
     def change(batch, baseline):
@@ -249,11 +281,17 @@ def main():
         "the batch process and its workers), which other jobs on the machine do not inflate. "
         "Goals: >= 1000 scans/hour/core detect only; "
         "jobs 2 >= 1.8x jobs 1; Dask within 10 % of the process pool; batch overhead < 5 % "
-        "over the in-process sum (the batch also draws a thumbnail and writes the report).",
+        "over the in-process sum (the batch also draws a thumbnail and writes the report). "
+        "Longest scans (largest files) go first. On Dask each task runs its scan in a scan "
+        "process of the Dask worker (one BLAS thread, glibc's allocator defaults rather than "
+        "the nanny's MALLOC_TRIM_THRESHOLD_, killable at --timeout); the cluster is started "
+        "before the timing, and its CPU counts this process (client, scheduler, nannies), "
+        "the Dask workers and their scan processes, read while they run. "
+        f"The whole benchmark took {(time.perf_counter() - began) / 60:.1f} min.",
         "",
         "| run | scans | wall (s) | CPU (s) | scans/hour/core (wall) | scans/CPU-hour | "
-        "compared |",
-        "|---|---|---|---|---|---|---|",
+        "load after | compared |",
+        "|---|---|---|---|---|---|---|---|",
         *lines,
         "",
         overhead,
