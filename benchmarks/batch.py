@@ -10,9 +10,10 @@ shared machine, not absolute seconds):
   (goal: within 10 %), with Dask's default settings and with the workers'
   profiler off;
 - overhead of the batch layer: a `jobs=1` batch against the sum of the same
-  scans' `read_mesh` + `detect_axis` times in one plain process, and
-  against one `python -m core detect` process per scan (goal < 5 % over the
-  in-process sum).
+  scans' `read_mesh` + `detect_axis` times in one plain process (goal
+  < 5 %), split into the one-off worker start, the thumbnails (the same
+  loop drawing them too) and the rest; and against one `python -m core
+  detect` process per scan.
 
 Run from the repository root::
 
@@ -94,15 +95,18 @@ def timed_batch(paths, out, **options):
     return timer, rows
 
 
-def in_process_detect(paths):
-    """read_mesh + detect_axis of every scan in this one process (BLAS: 1 thread)."""
+def in_process_detect(paths, thumbnails=False):
+    """read_mesh + detect_axis (+ the thumbnail PNG) of every scan in this one process."""
     from core.detect import detect_axis
     from core.meshio import read_mesh
+    from core.thumbnail import png_bytes, render_thumbnail
 
     with Timer() as timer:
         for path in paths:
             V, F = read_mesh(path)
-            detect_axis(V, F, rng=0)
+            found = detect_axis(V, F, rng=0)
+            if thumbnails:
+                png_bytes(render_thumbnail(V, F, found.support, found.axis))
     return timer
 
 
@@ -203,6 +207,7 @@ def main():
 
         start = worker_start()
         baseline = in_process_detect(paths)
+        with_thumbnails = in_process_detect(paths, thumbnails=True)
         cli = cli_detect(paths, tmp / "cli")
         one, rows = timed_batch([scans], tmp / "jobs1", jobs=1)
         two, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
@@ -243,11 +248,17 @@ def main():
         return 100 * (batch / baseline - 1)
 
     over_wall, over_cpu = change(one.wall, in_process.wall), change(one.cpu, in_process.cpu)
-    per_scan_wall = change(one.wall - start.wall, in_process.wall)
-    per_scan_cpu = change(one.cpu - start.cpu, in_process.cpu)
+    thumbnail_wall = change(with_thumbnails.wall, in_process.wall)
+    thumbnail_cpu = change(with_thumbnails.cpu, in_process.cpu)
+    # What remains once the one-off start and the thumbnails are set aside.
+    layer_wall = change(one.wall - start.wall, with_thumbnails.wall)
+    layer_cpu = change(one.cpu - start.cpu, with_thumbnails.cpu)
     cli_wall, cli_cpu = change(one.wall, cli.wall), change(one.cpu, cli.cpu)
     lines.append(line("baseline: read + detect in one process", n, in_process, 1,
                       f"batch jobs 1: {over_wall:+.1f} % wall, {over_cpu:+.1f} % CPU"))
+    lines.append(line("baseline: read + detect + thumbnail PNG in one process", n,
+                      with_thumbnails, 1, f"thumbnails: {thumbnail_wall:+.1f} % wall, "
+                      f"{thumbnail_cpu:+.1f} % CPU over detection alone"))
     lines.append(line("baseline: one `python -m core detect` process per scan", n, cli, 1,
                       f"batch jobs 1: {cli_wall:+.1f} % wall, {cli_cpu:+.1f} % CPU"))
     overhead = (
@@ -255,11 +266,14 @@ def main():
         f"the same scans read and detected in one plain process that has already imported "
         f"numpy, scipy and libigl, the batch costs **{over_wall:+.1f} % wall, "
         f"{over_cpu:+.1f} % CPU** (goal < 5 %). Of that, {start.wall:.1f} s wall "
-        f"({start.cpu:.1f} s CPU) is paid once per batch: starting its worker process and "
-        f"importing what a scan needs; the rest, {per_scan_wall:+.1f} % wall "
-        f"({per_scan_cpu:+.1f} % CPU), is per scan: drawing the thumbnail and writing the "
-        f"outputs, records, summaries and report, so the one-off share shrinks as the "
-        f"collection grows. Against what a user would script by hand, one `python -m core "
+        f"({start.cpu:.1f} s CPU) is paid once per batch, starting its worker process and "
+        f"importing what a scan needs (its share shrinks as the collection grows); drawing "
+        f"the thumbnails, which the baseline does not, costs {thumbnail_wall:+.1f} % wall "
+        f"({thumbnail_cpu:+.1f} % CPU); the rest, {layer_wall:+.1f} % wall "
+        f"({layer_cpu:+.1f} % CPU) over detection with thumbnails in one process, is the "
+        f"layer itself: handing scans to the worker and results back, writing the outputs, "
+        f"records, summaries and report. Against what a user would script by hand, one "
+        f"`python -m core "
         f"detect` process per scan (each starting Python and importing), the batch is "
         f"**{-cli_wall:.1f} % faster in wall time and {-cli_cpu:.1f} % cheaper in CPU**.")
 

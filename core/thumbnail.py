@@ -79,14 +79,14 @@ def _vertex_normals(V, F, face_normals):
     return N / np.where(length > 0, length, 1.0)
 
 
-def _samples(V, F, colours, edge_pixels):
+def _samples(V, F, colours, edge_pixels, normals):
     """Points to splat, their normals (k, 3) and colours (k, 3), about a pixel apart.
 
     Vertices, plus face centroids where edges are longer than the largest
     splat; a deterministic subset of the vertices where many fall on one pixel.
+    `normals` is the pair (vertex normals (n, 3), face normals (m, 3)).
     """
-    face_normals = _face_normals(V, F)
-    points, normals = V, _vertex_normals(V, F, face_normals)
+    points, (normals, face_normals) = V, normals
     if edge_pixels > 2 * MAX_SPLAT + 1:
         points = np.concatenate([V, V[F].mean(axis=1)])
         normals = np.concatenate([normals, face_normals])
@@ -97,7 +97,7 @@ def _samples(V, F, colours, edge_pixels):
     return points, normals, colours
 
 
-def _rasterise(V, F, colours, frame, size, edge):
+def _rasterise(V, F, colours, normals, frame, size, edge):
     """One view: image (size, size, 3) float, depth (size, size), and the screen mapping."""
     extent = V @ frame[:2].T
     low, high = extent.min(axis=0), extent.max(axis=0)
@@ -109,7 +109,7 @@ def _rasterise(V, F, colours, frame, size, edge):
         row = size / 2 - (xyz[:, 1] - middle[1]) * scale
         return np.floor(col).astype(np.int64), np.floor(row).astype(np.int64)
 
-    points, normals, colours = _samples(V, F, colours, edge * scale)
+    points, normals, colours = _samples(V, F, colours, edge * scale, normals)
     screen = points @ frame.T
     # Square splats about an edge wide close the gaps between the samples.
     half = int(np.clip(np.round(0.5 * edge * scale), 1, MAX_SPLAT))
@@ -124,12 +124,13 @@ def _rasterise(V, F, colours, frame, size, edge):
     inside = (c >= 0) & (c < size) & (r >= 0) & (r < size)
     pixel, source = (r * size + c)[inside], source[inside]
     # Depth buffer: the nearest sample's rank (0 = nearest to the viewer) per pixel.
+    by_depth = np.argsort(-screen[:, 2], kind="stable")
     rank = np.empty(len(points), dtype=np.int64)
-    rank[np.argsort(-screen[:, 2], kind="stable")] = np.arange(len(points))
+    rank[by_depth] = np.arange(len(points))
     nearest = np.full(size * size, len(points), dtype=np.int64)
     np.minimum.at(nearest, pixel, rank[source])
     covered = np.flatnonzero(nearest < len(points))
-    winner = np.argsort(rank)[nearest[covered]]
+    winner = by_depth[nearest[covered]]
     image = np.full((size * size, 3), float(BACKGROUND))
     depth = np.full(size * size, -np.inf)
     image[covered] = rgb[winner]
@@ -181,9 +182,11 @@ def render_thumbnail(V, F, support=None, axis=None, *, size=220):
         s = np.clip(np.asarray(support, dtype=float), 0, 1)[:, None]
         colours = s * SUPPORTED_RGB + (1 - s) * UNSUPPORTED_RGB
     edge = float(np.linalg.norm(V[F[:, 1]] - V[F[:, 0]], axis=1).mean())
+    face_normals = _face_normals(V, F)
+    normals = (_vertex_normals(V, F, face_normals), face_normals)  # the same for both views
     views = []
     for frame in view_frames(V, axis):
-        image, depth, to_pixels = _rasterise(V, F, colours, frame, size, edge)
+        image, depth, to_pixels = _rasterise(V, F, colours, normals, frame, size, edge)
         if axis is not None:
             _draw_axis(image, depth, frame, to_pixels, axis, V)
         views.append(image)
