@@ -172,6 +172,24 @@ def test_worker_crash_is_one_failed_row(collection, tmp_path):
     assert not (tmp_path / "pot6.batch.json").exists()
 
 
+def _when_started(task):
+    """A stand-in scan that says when it ran (the monotonic clock is the machine's)."""
+    row = batch.empty_row(task["rel"])
+    row.update(status="ok", error=repr(time.monotonic()), seconds=0.0)
+    return {"row": row, "files": {}}
+
+
+def test_largest_scans_run_first(collection, tmp_path):
+    folder, _ = collection
+    paths = sorted(folder.glob("*.*"))
+    rows = batch.run_batch(paths, tmp_path, jobs=1, quiet=True, work=_when_started)
+    assert [r["path"] for r in rows] == [p.name for p in paths]  # rows in path order
+    run_order = [r["path"] for r in sorted(rows, key=lambda r: float(r["error"]))]
+    sizes = {p.name: p.stat().st_size for p in paths}
+    assert len(set(sizes.values())) > 3
+    assert [sizes[name] for name in run_order] == sorted(sizes.values(), reverse=True)
+
+
 def test_timeouts(collection, tmp_path, monkeypatch):
     folder, _ = collection
     # Cooperative: detection stops at its next stage once over the limit.
