@@ -7,11 +7,13 @@ shared machine, not absolute seconds):
   repair (goal: >= 1000 scans/hour/core detect only);
 - scaling: `jobs=1` against `jobs=2` (goal >= 1.8x on 2 cores) and a Dask
   `LocalCluster` of 2 single-thread workers against the process pool
-  (goal: within 10 %);
+  (goal: within 10 %), with Dask's default settings and with the workers'
+  profiler off;
 - overhead of the batch layer: a `jobs=1` batch against the sum of the same
-  scans' `read_mesh` + `detect_axis` times in one plain process, and
-  against one `python -m core detect` process per scan (goal < 5 % over the
-  in-process sum).
+  scans' `read_mesh` + `detect_axis` times in one plain process (goal
+  < 5 %), split into the one-off worker start, the thumbnails (the same
+  loop drawing them too) and the rest; and against one `python -m core
+  detect` process per scan.
 
 Run from the repository root::
 
@@ -68,7 +70,8 @@ def cpu_seconds():
 
 
 class Timer:
-    """Wall and CPU seconds (this process and the children it waited for) of a block."""
+    """Wall and CPU seconds (this process and the children it waited for) of a block,
+    and the 1-minute load average at its end (other work on the machine shows there)."""
 
     def __enter__(self):
         self.wall, self.cpu = time.perf_counter(), cpu_seconds()
@@ -77,6 +80,7 @@ class Timer:
     def __exit__(self, *exc):
         self.wall = time.perf_counter() - self.wall
         self.cpu = cpu_seconds() - self.cpu
+        self.load = os.getloadavg()[0]
 
 
 def timed_batch(paths, out, **options):
@@ -91,15 +95,18 @@ def timed_batch(paths, out, **options):
     return timer, rows
 
 
-def in_process_detect(paths):
-    """read_mesh + detect_axis of every scan in this one process (BLAS: 1 thread)."""
+def in_process_detect(paths, thumbnails=False):
+    """read_mesh + detect_axis (+ the thumbnail PNG) of every scan in this one process."""
     from core.detect import detect_axis
     from core.meshio import read_mesh
+    from core.thumbnail import png_bytes, render_thumbnail
 
     with Timer() as timer:
         for path in paths:
             V, F = read_mesh(path)
-            detect_axis(V, F, rng=0)
+            found = detect_axis(V, F, rng=0)
+            if thumbnails:
+                png_bytes(render_thumbnail(V, F, found.support, found.axis))
     return timer
 
 
@@ -116,35 +123,55 @@ def cli_detect(paths, folder):
 
 
 def process_tree_cpu_seconds():
-    """User + system CPU seconds of this process and of every live process below it."""
+    """User + system CPU seconds of this process, its children and their children (live ones).
+
+    Returns
+    -------
+    dict
+        ``self``, ``children`` (the Dask workers) and ``grandchildren`` (their scan processes).
+    """
     import psutil
 
-    total = 0.0
+    def seconds(processes):
+        total = 0.0
+        for process in processes:
+            try:
+                times = process.cpu_times()
+            except psutil.NoSuchProcess:
+                continue
+            total += times.user + times.system
+        return total
+
     me = psutil.Process()
-    for process in (me, *me.children(recursive=True)):
-        try:
-            times = process.cpu_times()
-        except psutil.NoSuchProcess:
-            continue
-        total += times.user + times.system
-    return total
+    children = me.children()
+    grandchildren = [g for child in children for g in child.children(recursive=True)]
+    return {"self": seconds([me]), "children": seconds(children),
+            "grandchildren": seconds(grandchildren)}
 
 
-def dask_batch(folder, out):
+def dask_batch(folder, out, profiler=True):
     """A batch on a 2-worker LocalCluster (started before the timing, as a cluster would be).
+
+    ``profiler=False`` turns the Dask workers' statistical profiler off, as
+    the README's worker command does.
 
     CPU: this process (client, scheduler, nannies), the Dask workers and the
     scan processes they start, read while all are alive; so it includes
     starting the scan processes, as the pool's CPU includes starting its
     workers.
     """
+    import dask
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with dask.config.set({"distributed.worker.profile.enabled": profiler}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                         dashboard_address=None) as cluster:
         before = process_tree_cpu_seconds()
         timer, rows = timed_batch([folder], out, scheduler=cluster.scheduler_address)
-        timer.cpu = process_tree_cpu_seconds() - before
+        after = process_tree_cpu_seconds()
+    parts = {name: after[name] - before[name] for name in after}
+    timer.cpu = sum(parts.values())
+    timer.scans_cpu = parts["grandchildren"]
     return timer, rows
 
 
@@ -167,6 +194,7 @@ def main():
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[name] = "1"  # this process' own (baseline) runs: one BLAS thread, as workers
 
+    began = time.perf_counter()
     load_before = os.getloadavg()
     lines = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -179,15 +207,18 @@ def main():
 
         start = worker_start()
         baseline = in_process_detect(paths)
+        with_thumbnails = in_process_detect(paths, thumbnails=True)
         cli = cli_detect(paths, tmp / "cli")
         one, rows = timed_batch([scans], tmp / "jobs1", jobs=1)
         two, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
         on_dask, dask_rows = dask_batch(scans, tmp / "dask")
+        quiet_dask, quiet_rows = dask_batch(scans, tmp / "dask_quiet", profiler=False)
         resumed, _ = timed_batch([scans], tmp / "jobs2", jobs=2)
         repair_paths = paths[:args.repair_scans]
         repair_one, _ = timed_batch(repair_paths, tmp / "repair", jobs=1, repair="rotate")
         same = [{k: v for k, v in r.items() if k != "seconds"} for r in rows] == \
-            [{k: v for k, v in r.items() if k != "seconds"} for r in dask_rows]
+            [{k: v for k, v in r.items() if k != "seconds"} for r in dask_rows] == \
+            [{k: v for k, v in r.items() if k != "seconds"} for r in quiet_rows]
     load_after = os.getloadavg()
 
     n, m = len(paths), len(repair_paths)
@@ -197,25 +228,37 @@ def main():
         per_cpu = 3600 * count / timer.cpu if timer.cpu > 0 else float("nan")
         per_wall = 3600 * count / timer.wall / cores if timer.wall > 0 else float("nan")
         return (f"| {name} | {count} | {timer.wall:.1f} | {timer.cpu:.1f} | {per_wall:.0f} | "
-                f"{per_cpu:.0f} | {compared} |")
+                f"{per_cpu:.0f} | {timer.load:.1f} | {compared} |")
 
     lines.append(line("detect only, jobs 1", n, one, 1))
     lines.append(line("detect only, jobs 2", n, two, 2, f"wall: {one.wall / two.wall:.2f}x "
                       "faster than jobs 1"))
+    def against_pool(timer):
+        return (f"wall {timer.wall / two.wall:.2f}x, CPU {timer.cpu / two.cpu:.2f}x jobs 2, "
+                f"of which its scan processes {timer.scans_cpu / two.cpu:.2f}x (the rest: "
+                "scheduler, nannies, Dask workers, client)")
+
     lines.append(line("detect only, Dask LocalCluster (2 workers x 1 thread)", n, on_dask, 2,
-                      f"wall {on_dask.wall / two.wall:.2f}x, CPU {on_dask.cpu / two.cpu:.2f}x "
-                      f"jobs 2; summary {'equal' if same else 'DIFFERENT'}"))
+                      f"{against_pool(on_dask)}; summary {'equal' if same else 'DIFFERENT'}"))
+    lines.append(line("detect only, the same, Dask worker profiler off", n, quiet_dask, 2,
+                      against_pool(quiet_dask)))
     lines.append(line("resumed (all done), jobs 2", n, resumed, 2))
     lines.append(line("detect + rotate repair, jobs 1", m, repair_one, 1))
     def change(batch, baseline):
         return 100 * (batch / baseline - 1)
 
     over_wall, over_cpu = change(one.wall, in_process.wall), change(one.cpu, in_process.cpu)
-    per_scan_wall = change(one.wall - start.wall, in_process.wall)
-    per_scan_cpu = change(one.cpu - start.cpu, in_process.cpu)
+    thumbnail_wall = change(with_thumbnails.wall, in_process.wall)
+    thumbnail_cpu = change(with_thumbnails.cpu, in_process.cpu)
+    # What remains once the one-off start and the thumbnails are set aside.
+    layer_wall = change(one.wall - start.wall, with_thumbnails.wall)
+    layer_cpu = change(one.cpu - start.cpu, with_thumbnails.cpu)
     cli_wall, cli_cpu = change(one.wall, cli.wall), change(one.cpu, cli.cpu)
     lines.append(line("baseline: read + detect in one process", n, in_process, 1,
                       f"batch jobs 1: {over_wall:+.1f} % wall, {over_cpu:+.1f} % CPU"))
+    lines.append(line("baseline: read + detect + thumbnail PNG in one process", n,
+                      with_thumbnails, 1, f"thumbnails: {thumbnail_wall:+.1f} % wall, "
+                      f"{thumbnail_cpu:+.1f} % CPU over detection alone"))
     lines.append(line("baseline: one `python -m core detect` process per scan", n, cli, 1,
                       f"batch jobs 1: {cli_wall:+.1f} % wall, {cli_cpu:+.1f} % CPU"))
     overhead = (
@@ -223,11 +266,14 @@ def main():
         f"the same scans read and detected in one plain process that has already imported "
         f"numpy, scipy and libigl, the batch costs **{over_wall:+.1f} % wall, "
         f"{over_cpu:+.1f} % CPU** (goal < 5 %). Of that, {start.wall:.1f} s wall "
-        f"({start.cpu:.1f} s CPU) is paid once per batch: starting its worker process and "
-        f"importing what a scan needs; the rest, {per_scan_wall:+.1f} % wall "
-        f"({per_scan_cpu:+.1f} % CPU), is per scan: drawing the thumbnail and writing the "
-        f"outputs, records, summaries and report, so the one-off share shrinks as the "
-        f"collection grows. Against what a user would script by hand, one `python -m core "
+        f"({start.cpu:.1f} s CPU) is paid once per batch, starting its worker process and "
+        f"importing what a scan needs (its share shrinks as the collection grows); drawing "
+        f"the thumbnails, which the baseline does not, costs {thumbnail_wall:+.1f} % wall "
+        f"({thumbnail_cpu:+.1f} % CPU); the rest, {layer_wall:+.1f} % wall "
+        f"({layer_cpu:+.1f} % CPU) over detection with thumbnails in one process, is the "
+        f"layer itself: handing scans to the worker and results back, writing the outputs, "
+        f"records, summaries and report. Against what a user would script by hand, one "
+        f"`python -m core "
         f"detect` process per scan (each starting Python and importing), the batch is "
         f"**{-cli_wall:.1f} % faster in wall time and {-cli_cpu:.1f} % cheaper in CPU**.")
 
@@ -249,11 +295,17 @@ def main():
         "the batch process and its workers), which other jobs on the machine do not inflate. "
         "Goals: >= 1000 scans/hour/core detect only; "
         "jobs 2 >= 1.8x jobs 1; Dask within 10 % of the process pool; batch overhead < 5 % "
-        "over the in-process sum (the batch also draws a thumbnail and writes the report).",
+        "over the in-process sum (the batch also draws a thumbnail and writes the report). "
+        "Longest scans (largest files) go first. On Dask each task runs its scan in a scan "
+        "process of the Dask worker (one BLAS thread, glibc's allocator defaults rather than "
+        "the nanny's MALLOC_TRIM_THRESHOLD_, killable at --timeout); the cluster is started "
+        "before the timing, and its CPU counts this process (client, scheduler, nannies), "
+        "the Dask workers and their scan processes, read while they run. "
+        f"The whole benchmark took {(time.perf_counter() - began) / 60:.1f} min.",
         "",
         "| run | scans | wall (s) | CPU (s) | scans/hour/core (wall) | scans/CPU-hour | "
-        "compared |",
-        "|---|---|---|---|---|---|---|",
+        "load after | compared |",
+        "|---|---|---|---|---|---|---|---|",
         *lines,
         "",
         overhead,
