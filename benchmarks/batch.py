@@ -152,8 +152,8 @@ def process_tree_cpu_seconds():
 def dask_batch(folder, out, profiler=True):
     """A batch on a 2-worker LocalCluster (started before the timing, as a cluster would be).
 
-    ``profiler=False`` turns the Dask workers' statistical profiler off, as
-    the README's worker command does.
+    ``profiler=False`` turns the Dask workers' statistical profiler off: it
+    samples only threads waiting for their scan processes, so is it worth its CPU?
 
     CPU: this process (client, scheduler, nannies), the Dask workers and the
     scan processes they start, read while all are alive; so it includes
