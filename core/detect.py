@@ -135,10 +135,6 @@ MAX_PIECE_OFFSET_SD = 0.006
 # an axis 2-8 deg off at confidence 1 (benchmarks/sherds.py).
 MAX_PIECE_ANGLE_SD = 1.0
 MAX_PIECE_SPREAD = 0.01
-# The jackknife check covers surfaces up to this share of the turn: two real
-# scans cut to 25 % with scanner noise spanned 0.53 and got axes 2.0 and
-# 3.6 deg off at confidence 0.9-1 (jackknife: 1.5 deg).
-JACKKNIFE_EXTENT = 0.75
 
 
 @dataclass
@@ -175,8 +171,8 @@ class DetectionResult:
     n_vertices, n_faces : int
         Size of the input mesh.
     uncertainty : dict or None
-        For a piece spanning less than three quarters of the turn: standard
-        errors of the axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
+        For a piece spanning less than half a turn: standard errors of the
+        axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
         (the offset in the input's units, near the piece); None otherwise.
     """
 
@@ -547,26 +543,20 @@ class AxisDetector:
         return (axis, after) if tight[1] >= tight[0] else (start, fit)
 
     def _refine_piece(self, axis, fit, support_args, rng):
-        """Profile refinement and jackknife check of the axis of a piece.
+        """Profile refinement of the axis of a piece covering less than half the circle.
 
-        A supported surface spanning less than `PIECE_EXTENT` of the turn is
-        refined on its wall profile; one spanning less than
-        `JACKKNIFE_EXTENT` gets the jackknife check. Returns the axis and fit
-        kept, a refusal reason when the piece leaves the axis too uncertain
-        (else None), and the axis' `AxisSpread` (None for larger surfaces,
-        whose axis is well fixed).
+        Returns the axis and fit kept, a refusal reason when the piece leaves
+        the axis too uncertain (else None), and the axis' `AxisSpread` (None
+        for a surface spanning half a turn or more, whose axis is well fixed).
         """
         full = self.full
         s = full.support(axis, **support_args)
-        extent = angular_extent(full.V, axis, s.mask)
-        if extent >= JACKKNIFE_EXTENT:
+        if angular_extent(full.V, axis, s.mask) >= PIECE_EXTENT:
             return axis, fit, None, None
         areas = full.support_helper(**support_args).weights
         weights = s.values * s.mask * areas
-        profile = None
-        if extent < PIECE_EXTENT:
-            profile = refine_axis_profile(full.V, full.normals, axis, weights,
-                                          scale=full.diag, rng=rng)
+        profile = refine_axis_profile(full.V, full.normals, axis, weights, scale=full.diag,
+                                      rng=rng)
         if profile is not None and profile.offset_sd > MAX_PIECE_OFFSET_SD:
             return axis, fit, (
                 "the piece is too small or too flat: its surface leaves the axis position "

@@ -393,7 +393,7 @@ JACKKNIFE_BLOCKS = 8
 
 
 def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profile=True,
-                   max_points=10000, rng=None):
+                   rng=None):
     """Spread of the axis refinement over a block jackknife of the surface.
 
     The supported points are split into `blocks` compact patches (nearest of
@@ -419,8 +419,6 @@ def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profi
     blocks : int
     profile : bool
         Refine the position on the points too, as for a piece.
-    max_points : int
-        Points each refinement uses at most (see `refine_axis`).
     rng : None, int or numpy.random.Generator
 
     Returns
@@ -441,7 +439,7 @@ def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profi
     for b in range(blocks):
         wb = w.copy()
         wb[idx[block == b]] = 0.0
-        a = refine_axis(V, N, axis, wb, scale=scale, max_points=max_points, rng=rng)
+        a = refine_axis(V, N, axis, wb, scale=scale, rng=rng)
         if profile:
             fit = refine_axis_profile(V, N, a, wb, scale=scale, rng=rng)
             if fit is not None:
