@@ -366,7 +366,7 @@ class AxisDetector:
                                                        rng, watch)
         confidence = confidence_from_consistency(fit.consistency)
         if spread is not None:
-            confidence *= confidence_from_spread(spread)
+            confidence = min(confidence, confidence_from_spread(spread))
         watch.lap("confidence")
         confidence, reason = self._doubt(axis, fit, confidence, piece_reason, sphere_spread,
                                          params["min_confidence"])
@@ -651,10 +651,12 @@ def confidence_from_consistency(consistency):
 
 
 def confidence_from_spread(spread):
-    """Factor in [0.5, 1] by which a piece's jackknife spread lowers its confidence.
+    """The most confidence a piece's jackknife spread allows, in [0, 1].
 
     1 for a piece whose axis does not move, 0.5 (the default `min_confidence`)
-    at the refusal limits `MAX_PIECE_ANGLE_SD` and `MAX_PIECE_SPREAD`.
+    at the refusal limits `MAX_PIECE_ANGLE_SD` and `MAX_PIECE_SPREAD`, so that
+    the spread alone refuses exactly there. (Multiplying the confidence by it
+    instead refused 2 of 40 real scans cut to 25 % well inside the limits.)
     """
     worst = max(spread.angle_sd / MAX_PIECE_ANGLE_SD, spread.offset_sd / MAX_PIECE_SPREAD)
     return float(np.clip(1.0 - 0.5 * worst, 0.0, 1.0))
