@@ -551,7 +551,7 @@ class AxisDetector:
         """
         full = self.full
         s = full.support(axis, **support_args)
-        if angular_extent(full.V, axis, s.mask) >= PIECE_EXTENT:
+        if angular_extent(full.V, axis, s.mask, full.F) >= PIECE_EXTENT:
             return axis, fit, None, None
         areas = full.support_helper(**support_args).weights
         weights = s.values * s.mask * areas
@@ -632,13 +632,22 @@ def detect_axis(V, F, *, method="default", rng=None, progress=None, **parameters
     return AxisDetector(V, F).detect(method=method, rng=rng, progress=progress, **parameters)
 
 
-def angular_extent(V, axis, mask, bins=72):
-    """Share of the full turn about `axis` that the points `V[mask]` (n, 3) occupy, in [0, 1]."""
-    P = V[mask] - axis.point
+def angular_extent(V, axis, mask, F=None, bins=72):
+    """Share of the full turn about `axis` that the points `V[mask]` (n, 3) occupy, in [0, 1].
+
+    With faces `F` (m, 3), the centres of the faces whose corners are all in
+    the mask count too: on a coarse mesh, whose vertices are farther apart
+    than a bin, the vertices alone leave an intact wall looking patchy (a
+    40-segment vase spanning 0.7 of the turn read 0.40).
+    """
+    P = V[mask]
+    if F is not None:
+        inside = np.all(mask[F], axis=1)
+        P = np.concatenate([P, V[F[inside]].mean(axis=1)])
     if len(P) == 0:
         return 0.0
     R = frame_from_axis(axis)
-    local = P @ R.T
+    local = (P - axis.point) @ R.T
     theta = np.arctan2(local[:, 2], local[:, 0])
     occupied = np.unique(np.floor((theta + np.pi) / (2 * np.pi) * bins).astype(int) % bins)
     return len(occupied) / bins
