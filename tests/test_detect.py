@@ -2,9 +2,17 @@ import json
 
 import numpy as np
 import pytest
+from fuzz_corpus import quad_vase
 from helpers import blob_mesh, box_mesh, broken_pot, diagonal, sphere_mesh
 
-from core.detect import DEFAULT_PARAMETERS, PAPER_PARAMETERS, detect_axis, resolve_parameters
+from core.axis import Axis
+from core.detect import (
+    DEFAULT_PARAMETERS,
+    PAPER_PARAMETERS,
+    angular_extent,
+    detect_axis,
+    resolve_parameters,
+)
 from core.progress import Cancelled
 
 
@@ -111,3 +119,16 @@ def test_confidence_of_a_given_axis(half_pot):
     tilted = Axis(true.direction + 0.35 * tilt / np.linalg.norm(tilt), true.point)
     assert detector.confidence(true) > 0.9
     assert detector.confidence(tilted) < 0.5 * detector.confidence(true)
+
+
+def test_angular_extent_of_a_coarse_wall_counts_its_faces():
+    # 29 columns over 0.7 of the turn: farther apart than the 5-degree bins.
+    V, Q = quad_vase(arc=0.7)
+    F = np.concatenate([Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
+    axis = Axis([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+    everything = np.ones(len(V), dtype=bool)
+    assert angular_extent(V, axis, everything) < 0.45
+    assert angular_extent(V, axis, everything, F) == pytest.approx(0.7, abs=0.03)
+    # An exact 70 % vase is no piece: its axis, with full confidence.
+    result = detect_axis(V, F, rng=0)
+    assert result.axis.angle_to(axis) < 0.1 and result.uncertainty is None
