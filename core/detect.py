@@ -135,10 +135,6 @@ MAX_PIECE_OFFSET_SD = 0.006
 # an axis 2-8 deg off at confidence 1 (benchmarks/sherds.py).
 MAX_PIECE_ANGLE_SD = 1.0
 MAX_PIECE_SPREAD = 0.01
-# The jackknife check covers surfaces up to this share of the turn: two real
-# scans cut to 25 % with scanner noise spanned 0.53 and got axes 2.0 and
-# 3.6 deg off at confidence 0.9-1 (jackknife: 1.5 deg).
-JACKKNIFE_EXTENT = 0.75
 
 
 @dataclass
@@ -175,8 +171,8 @@ class DetectionResult:
     n_vertices, n_faces : int
         Size of the input mesh.
     uncertainty : dict or None
-        For a piece spanning less than three quarters of the turn: standard
-        errors of the axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
+        For a piece spanning less than half a turn: standard errors of the
+        axis from a block jackknife, ``{"angle_deg": float, "offset": float}``
         (the offset in the input's units, near the piece); None otherwise.
     """
 
@@ -370,7 +366,7 @@ class AxisDetector:
                                                        rng, watch)
         confidence = confidence_from_consistency(fit.consistency)
         if spread is not None:
-            confidence *= confidence_from_spread(spread)
+            confidence = min(confidence, confidence_from_spread(spread))
         watch.lap("confidence")
         confidence, reason = self._doubt(axis, fit, confidence, piece_reason, sphere_spread,
                                          params["min_confidence"])
@@ -547,26 +543,20 @@ class AxisDetector:
         return (axis, after) if tight[1] >= tight[0] else (start, fit)
 
     def _refine_piece(self, axis, fit, support_args, rng):
-        """Profile refinement and jackknife check of the axis of a piece.
+        """Profile refinement of the axis of a piece covering less than half the circle.
 
-        A supported surface spanning less than `PIECE_EXTENT` of the turn is
-        refined on its wall profile; one spanning less than
-        `JACKKNIFE_EXTENT` gets the jackknife check. Returns the axis and fit
-        kept, a refusal reason when the piece leaves the axis too uncertain
-        (else None), and the axis' `AxisSpread` (None for larger surfaces,
-        whose axis is well fixed).
+        Returns the axis and fit kept, a refusal reason when the piece leaves
+        the axis too uncertain (else None), and the axis' `AxisSpread` (None
+        for a surface spanning half a turn or more, whose axis is well fixed).
         """
         full = self.full
         s = full.support(axis, **support_args)
-        extent = angular_extent(full.V, axis, s.mask)
-        if extent >= JACKKNIFE_EXTENT:
+        if angular_extent(full.V, axis, s.mask, full.F) >= PIECE_EXTENT:
             return axis, fit, None, None
         areas = full.support_helper(**support_args).weights
         weights = s.values * s.mask * areas
-        profile = None
-        if extent < PIECE_EXTENT:
-            profile = refine_axis_profile(full.V, full.normals, axis, weights,
-                                          scale=full.diag, rng=rng)
+        profile = refine_axis_profile(full.V, full.normals, axis, weights, scale=full.diag,
+                                      rng=rng)
         if profile is not None and profile.offset_sd > MAX_PIECE_OFFSET_SD:
             return axis, fit, (
                 "the piece is too small or too flat: its surface leaves the axis position "
@@ -642,13 +632,22 @@ def detect_axis(V, F, *, method="default", rng=None, progress=None, **parameters
     return AxisDetector(V, F).detect(method=method, rng=rng, progress=progress, **parameters)
 
 
-def angular_extent(V, axis, mask, bins=72):
-    """Share of the full turn about `axis` that the points `V[mask]` (n, 3) occupy, in [0, 1]."""
-    P = V[mask] - axis.point
+def angular_extent(V, axis, mask, F=None, bins=72):
+    """Share of the full turn about `axis` that the points `V[mask]` (n, 3) occupy, in [0, 1].
+
+    With faces `F` (m, 3), the centres of the faces whose corners are all in
+    the mask count too: on a coarse mesh, whose vertices are farther apart
+    than a bin, the vertices alone leave an intact wall looking patchy (a
+    40-segment vase spanning 0.7 of the turn read 0.40).
+    """
+    P = V[mask]
+    if F is not None:
+        inside = np.all(mask[F], axis=1)
+        P = np.concatenate([P, V[F[inside]].mean(axis=1)])
     if len(P) == 0:
         return 0.0
     R = frame_from_axis(axis)
-    local = P @ R.T
+    local = (P - axis.point) @ R.T
     theta = np.arctan2(local[:, 2], local[:, 0])
     occupied = np.unique(np.floor((theta + np.pi) / (2 * np.pi) * bins).astype(int) % bins)
     return len(occupied) / bins
@@ -661,10 +660,12 @@ def confidence_from_consistency(consistency):
 
 
 def confidence_from_spread(spread):
-    """Factor in [0.5, 1] by which a piece's jackknife spread lowers its confidence.
+    """The most confidence a piece's jackknife spread allows, in [0, 1].
 
     1 for a piece whose axis does not move, 0.5 (the default `min_confidence`)
-    at the refusal limits `MAX_PIECE_ANGLE_SD` and `MAX_PIECE_SPREAD`.
+    at the refusal limits `MAX_PIECE_ANGLE_SD` and `MAX_PIECE_SPREAD`, so that
+    the spread alone refuses exactly there. (Multiplying the confidence by it
+    instead refused 2 of 40 real scans cut to 25 % well inside the limits.)
     """
     worst = max(spread.angle_sd / MAX_PIECE_ANGLE_SD, spread.offset_sd / MAX_PIECE_SPREAD)
     return float(np.clip(1.0 - 0.5 * worst, 0.0, 1.0))
