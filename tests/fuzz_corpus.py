@@ -616,7 +616,8 @@ def _signal_during_analysis(folder, signum):
                              "--json", str(out / "a.json"), "--support-npy",
                              str(out / "s.npy")],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     first = proc.stderr.readline()  # the first progress line: the analysis is running
     proc.send_signal(signum)
     _, rest = proc.communicate(timeout=120)

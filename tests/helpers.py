@@ -5,6 +5,7 @@ Test files import these directly; `conftest.py` holds the pytest fixtures.
 
 import importlib
 import importlib.util
+import signal
 import sys
 from pathlib import Path
 
@@ -36,6 +37,16 @@ def extension_module(name):
         sys.modules[EXTENSION_PACKAGE] = package
         spec.loader.exec_module(package)
     return importlib.import_module(f"{EXTENSION_PACKAGE}.{name}")
+
+
+def interruptible():
+    """Reset SIGINT to its default in a child process (a `preexec_fn`).
+
+    A shell starting a job in the background without job control sets SIGINT
+    to ignored, and Python then installs no KeyboardInterrupt handler; tests
+    that press Ctrl+C on a child must give it the disposition a terminal gives.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def box_mesh(size=(1.0, 1.0, 1.0), subdivisions=4):

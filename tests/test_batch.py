@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import box_mesh, broken_pot
+from helpers import box_mesh, broken_pot, interruptible
 from pngs import near, read_png
 
 from core import batch
@@ -264,7 +264,8 @@ def test_inputs_outputs_and_names(collection, tmp_path):
 
 def run_cli(*args, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "core", "batch", *map(str, args)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=interruptible, **kwargs)
 
 
 @pytest.mark.parametrize("extra", [[], ["--piece"], ["--jobs", "0"], ["--timeout", "-1"]])
