@@ -35,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
+from scipy import interpolate, ndimage
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .axis import Axis, frame_from_axis
@@ -313,24 +313,69 @@ def _wall_end(B, rows, end_row, thickness):
     return float(intercept + slope * end_row), width, float(slope)
 
 
-def _smooth_bridge(below, above, thickness):
-    """Fill the rows between a section part `below` and one `above` with a smooth wall.
+def _wall_edges(B, rows):
+    """Outer and inner edge of the outermost run of pixels in each of `rows` that holds any.
 
-    The wall's outer edge follows the cubic Hermite curve that leaves each
-    part's end along that part's own direction; its width goes linearly from
-    the wall width at one end to that at the other, so the thickness is
-    carried across. Returns the pixels to add, or None when either end shows no wall
-    to follow (then the caller bridges straight).
+    Returns (k, 3) float: row, outer edge column (past the last pixel), inner edge column.
     """
-    top_of_below = int(np.flatnonzero(below.any(axis=1)).max())
-    bottom_of_above = int(np.flatnonzero(above.any(axis=1)).min())
-    if bottom_of_above - top_of_below < 2:
-        return None
-    # The closing rounded each end into a cap about a wall thickness long: the wall's
-    # direction is read on the two wall thicknesses before it, and the bridge starts there.
-    cap = max(1, round(thickness))
+    out = []
+    for row in rows:
+        if not 0 <= row < B.shape[0]:
+            continue
+        cols = np.flatnonzero(B[row])
+        if len(cols) == 0:
+            continue
+        breaks = np.flatnonzero(np.diff(cols) > 1)
+        first = cols[breaks[-1] + 1] if len(breaks) else cols[0]
+        out.append((row, cols[-1] + 1.0, float(first)))
+    return np.asarray(out, dtype=float).reshape(-1, 3)
+
+
+def _shows_a_wall(edges, thickness):
+    """Whether most rows of `edges` (see `_wall_edges`) cross a wall, not a floor.
+
+    A wall's run is at most 1.5 wall thicknesses wide across its direction; a
+    floor or a foot ring joining it makes the run wider.
+    """
+    slope = np.polyfit(edges[:, 0], edges[:, 1], 1)[0]
+    wide = edges[:, 1] - edges[:, 2] > 1.5 * thickness * np.hypot(1.0, slope)
+    return float(np.mean(wide)) <= 0.3
+
+
+def _fill_rows(shape, rows, inner, outer):
+    """A (ny, nx) bool image with each of `rows` filled between its `inner` and `outer` edge."""
+    added = np.zeros(shape, dtype=bool)
+    cols = np.arange(shape[1]) + 0.5
+    for row, low, high in zip(rows, inner, outer, strict=True):
+        if 0 <= row < shape[0]:
+            added[row] = (cols >= max(low, 0)) & (cols <= high)
+    return added
+
+
+def _spline_bridge(lower, upper, rows):
+    """Outer and inner wall across the gap: a smoothing spline of each through both ends.
+
+    Each wall edge (outer and inner separately) is fitted by one cubic
+    smoothing spline (`scipy.interpolate.make_smoothing_spline`, smoothing
+    chosen by generalised cross-validation) to its rows on both sides of the
+    gap; across the gap the spline is the smoothest curve that continues both
+    ends' position, direction and bending, and so the thickness is carried
+    across from one end to the other.
+    """
+    x = np.r_[lower[:, 0], upper[:, 0]]
+    outer = interpolate.make_smoothing_spline(x, np.r_[lower[:, 1], upper[:, 1]])(rows)
+    inner = interpolate.make_smoothing_spline(x, np.r_[lower[:, 2], upper[:, 2]])(rows)
+    return outer, np.minimum(inner, outer - 2.0)
+
+
+def _hermite_bridge(below, above, start, stop, thickness):
+    """Outer edge along a cubic Hermite curve leaving each end along its direction.
+
+    The width goes linearly from the wall width at one end to that at the
+    other. Returns (outer, inner) per row of start..stop, or None when either
+    end shows no wall to follow.
+    """
     reach = max(3, round(2.0 * thickness))
-    start, stop = top_of_below - cap, bottom_of_above + cap
     lower = _wall_end(below, np.arange(max(0, start - reach), start + 1), start, thickness)
     upper = _wall_end(above, np.arange(stop, stop + reach + 1), stop, thickness)
     if lower is None or upper is None:
@@ -340,18 +385,45 @@ def _smooth_bridge(below, above, thickness):
     limit = 3.0
     m0, m1 = np.clip(m0, -limit, limit), np.clip(m1, -limit, limit)
     gap = stop - start
+    curve = interpolate.CubicHermiteSpline([start, stop], [c0, c1], [m0, m1])
     rows = np.arange(start, stop + 1)
-    t = (rows - start) / gap
-    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
-    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
-    outer = h00 * c0 + h10 * gap * m0 + h01 * c1 + h11 * gap * m1
-    width = np.maximum((1 - t) * w0 + t * w1, 2.0)
-    added = np.zeros_like(below)
-    cols = np.arange(below.shape[1])
-    for row, edge, w in zip(rows, outer, width, strict=True):
-        if 0 <= row < below.shape[0]:
-            added[row] = (cols + 0.5 >= max(edge - w, 0)) & (cols + 0.5 <= edge)
-    return added
+    width = np.maximum(w0 + (rows - start) / gap * (w1 - w0), 2.0)
+    outer = curve(rows)
+    return outer, outer - width
+
+
+def _smooth_bridge(below, above, thickness):
+    """Fill the rows between a section part `below` and one `above` with a smooth wall.
+
+    Where both ends show a wall (a shoulder below a lost neck, a lip sherd
+    above it), the outer and inner walls are continued across separately
+    (`_spline_bridge`). Where an end is a floor or foot ring (a foot sherd
+    below a lost base), whose rows show no inner wall to follow, the outer
+    wall follows a Hermite curve along the ends' directions with the width
+    interpolated (`_hermite_bridge`). Returns the pixels to add, or None when
+    an end shows no wall at all (then the caller bridges straight).
+    """
+    top_of_below = int(np.flatnonzero(below.any(axis=1)).max())
+    bottom_of_above = int(np.flatnonzero(above.any(axis=1)).min())
+    if bottom_of_above - top_of_below < 2:
+        return None
+    # The closing rounded each end into a cap about a wall thickness long: the bridge
+    # starts where it begins, and each end's wall is read on the rows before it.
+    cap = max(1, round(thickness))
+    start, stop = top_of_below - cap, bottom_of_above + cap
+    rows = np.arange(start, stop + 1)
+    window = max(3, round(min(4.0 * thickness, 0.3 * (stop - start))))
+    lower = _wall_edges(below, np.arange(start - window, start + 1))
+    upper = _wall_edges(above, np.arange(stop, stop + window + 1))
+    if (len(lower) >= 3 and len(upper) >= 3 and _shows_a_wall(lower, thickness)
+            and _shows_a_wall(upper, thickness)):
+        outer, inner = _spline_bridge(lower, upper, rows)
+    else:
+        edges = _hermite_bridge(below, above, start, stop, thickness)
+        if edges is None:
+            return None
+        outer, inner = edges
+    return _fill_rows(below.shape, rows, inner, outer)
 
 
 def bridge_parts(B, thickness, min_share=0.05):
