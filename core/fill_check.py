@@ -17,6 +17,9 @@ from .repair_revolve import submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
+# The profile is not trusted at a height where more than this share of the support's
+# points lie over half a wall thickness from it.
+MISFIT_SHARE = 0.5
 
 
 def _to_half_plane(P, axis):
@@ -81,8 +84,9 @@ class HeightEvidence:
     shown : (b,) bool
         Some support point, at any angle, lies in the bin.
     misfit : (b,) bool
-        The profile lies farther than half the wall thickness from a tenth
-        or more of the support points in the bin: it cannot be trusted there.
+        The profile lies farther than half the wall thickness from more than
+        `MISFIT_SHARE` of the support points in the bin: it cannot be trusted
+        there.
     """
 
     def __init__(self, support_V, axis, step, profile=None):
@@ -100,7 +104,7 @@ class HeightEvidence:
             far = distance > 0.5 * profile.wall_thickness
             share = np.bincount(which, weights=far, minlength=n_bins) / np.maximum(
                 np.bincount(which, minlength=n_bins), 1)
-            self.misfit = self.shown & (share > 0.1)
+            self.misfit = self.shown & (share > MISFIT_SHARE)
 
     def bins(self, h, n_bins=None):
         n = self.n_bins if n_bins is None else n_bins
@@ -114,7 +118,7 @@ class HeightEvidence:
 
 
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
-               edge=None, evidence=None, unseen_only=False):
+               edge=None, evidence=None):
     """Which fill triangles contradict the input: the never-worse check.
 
     A fill triangle fails when its centroid
@@ -126,8 +130,7 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
       (outside the vessel's envelope);
     - doubles fill that is already kept (`others`): within half a wall
       thickness of it and facing the same way (self-overlap);
-    - (profile fill, with `evidence`) lies at a height the support shows at
-      some angle (rotated copies belong there), or where the profile
+    - (profile fill, with `evidence`) lies at a height where the profile
       disagrees with the support;
     - lies in a height range the profile only guessed (`Profile.guessed_heights`).
 
@@ -145,11 +148,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     edge : float, optional
         Mean edge length of the original (default: measured).
     evidence : HeightEvidence, optional
-        With it, fill made from the profile (`unseen_only`) is also dropped
-        at heights where the profile disagrees with the support.
-    unseen_only : bool
-        The fill comes from the profile and belongs only at heights no angle
-        of the support shows (damage all round); elsewhere it is dropped.
+        With it (fill made from the profile), fill is also dropped at heights
+        where the profile disagrees with the support.
 
     Returns
     -------
@@ -158,8 +158,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         How many triangles failed each test ("inside wall", "outside
         envelope", "overlap").
     """
-    counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "seen height": 0,
-              "profile misfit": 0, "guessed": 0}
+    counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "profile misfit": 0,
+              "guessed": 0}
     if len(fill_F) == 0:
         return np.zeros(0, dtype=bool), counts
     if edge is None:
@@ -185,13 +185,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
             guessed |= (h > low) & (h < high)
         counts["guessed"] = int((guessed & keep).sum())
         keep &= ~guessed
-    if evidence is not None and unseen_only:
+    if evidence is not None:
         which = evidence.at(centroids)
-        # One bin of slack: the profile's fill meets the copies along the band's edge.
-        shown = evidence.shown & np.roll(evidence.shown, 1) & np.roll(evidence.shown, -1)
-        seen = (which >= 0) & shown[np.maximum(which, 0)]
-        counts["seen height"] = int((seen & keep).sum())
-        keep &= ~seen
         grown = evidence.misfit | np.roll(evidence.misfit, 1) | np.roll(evidence.misfit, -1)
         misfit = (which >= 0) & grown[np.maximum(which, 0)]
         counts["profile misfit"] = int((misfit & keep).sum())

@@ -26,8 +26,9 @@ extraction works on an occupancy image of those (r, h) samples:
 Where the support is missing (a pot cut below the rim or above the base),
 the section is closed across the break by the closing of step 4: the profile
 ends where the evidence ends, with a flat face across the wall; no rim or
-base is invented. `complete_base=True` adds a flat base of the estimated
-wall thickness under a section that does not reach the axis at the bottom.
+base is invented. `complete_base=True` infers a base under a section that
+does not reach the axis at the bottom: the lowest wall continued down its own
+curve and closed by a floor of the estimated wall thickness.
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ ANGLE_BINS = 48
 AXIS_GAP = 0.5  # the base is extended to the axis across at most this share of the radius
 # A wall interpolated across a gap longer than this share of the diagonal is a guess.
 MAX_BRIDGE = 0.3
+# A base inferred below the lowest surviving wall lies at most this share of the
+# surviving height further down.
+BASE_DEPTH = 0.15
 
 
 @dataclass
@@ -524,6 +528,65 @@ def extend_base_to_axis(B, max_gap, near_bottom, reach):
     return B, int(band.sum())
 
 
+def extrapolate_base(B, thickness, max_depth):
+    """Continue the lowest wall downward along its own curve and close it with a floor.
+
+    The outer and inner edges of the lowest stretch of wall (past the
+    rounded cap at the break) are fitted by quadratics in the row, so the
+    wall goes on bending as it did, and continued down by `max_depth` rows,
+    or less where the outer wall would reach the axis first; a floor of the
+    wall thickness then closes the bottom from the axis to the outer wall.
+
+    Parameters
+    ----------
+    B : (ny, nx) bool
+        The section (row = height, column = radius), base not reaching the axis.
+    thickness : float
+        Wall thickness in pixels.
+    max_depth : float
+        Most rows to continue the wall down by.
+
+    Returns
+    -------
+    B : (ny + pad, nx) bool or None
+        The section with `pad` rows added below (None when the lowest rows
+        show no wall to continue).
+    pad : int
+        Rows added at the bottom of the image (heights shift by that many).
+    depth : int
+        Rows the wall was continued down by.
+    """
+    rows = np.flatnonzero(B.any(axis=1))
+    cap = max(1, round(thickness))
+    start = int(rows.min()) + cap
+    window = max(4, round(4.0 * thickness))
+    edges = _wall_edges(B, np.arange(start, start + window + 1))
+    if len(edges) < 4 or not _shows_a_wall(edges, thickness):
+        return None, 0, 0
+    outer_fit = np.polyfit(edges[:, 0], edges[:, 1], 2)
+    inner_fit = np.polyfit(edges[:, 0], edges[:, 2], 2)
+    depth = max(1, round(max_depth))
+    below = start - np.arange(1, depth + 1)
+    outer = np.polyval(outer_fit, below)
+    # Stop where the outer wall would come within a floor's width of the axis.
+    reaches = np.flatnonzero(outer < 2.0 * thickness)
+    if len(reaches):
+        depth = max(1, int(reaches[0]))
+    floor_rows = max(2, round(thickness))
+    pad = max(0, depth + floor_rows - start + 2)
+    out = np.pad(B, ((pad, 0), (0, 0)))
+    start += pad
+    ext_rows = start - np.arange(0, depth + 1)
+    outer = np.clip(np.polyval(outer_fit, ext_rows - pad), 0, B.shape[1] - 1)
+    inner = np.minimum(np.polyval(inner_fit, ext_rows - pad), outer - 2.0)
+    out |= _fill_rows(out.shape, ext_rows, inner, outer)
+    bottom = start - depth
+    floor_outer = outer[-1]
+    out |= _fill_rows(out.shape, np.arange(bottom, bottom + floor_rows),
+                      np.zeros(floor_rows), np.full(floor_rows, floor_outer))
+    return ndimage.binary_fill_holes(out), pad, depth
+
+
 def trace_boundary(B):
     """The outer boundary of a binary image region as a closed pixel-corner loop.
 
@@ -679,8 +742,10 @@ def extract_profile(
         Number of random surface samples.
     complete_base : bool
         If the section does not reach the axis at the bottom (the base is
-        missing from the evidence), add a flat base of the estimated wall
-        thickness under the lowest part of the wall.
+        missing from the evidence), infer one: the lowest wall is continued
+        down its own curve and closed by a floor of the wall thickness
+        (`extrapolate_base`, at most `BASE_DEPTH` of the surviving height
+        lower). The notes give the inferred base's height.
 
     Returns
     -------
@@ -788,15 +853,22 @@ def extract_profile(
     reaches_axis = np.flatnonzero(right[:, 0])
     has_base = bool(np.any(reaches_axis < mid))
     if complete_base and not has_base:
-        base_rows = max(2, round(thickness / pixel))
-        band = right[bottom : bottom + base_rows, :]
-        outer = int(np.flatnonzero(band.any(axis=0)).max())
-        right = right.copy()
-        right[bottom : bottom + base_rows, : outer + 1] = True
-        right = ndimage.binary_fill_holes(right)
-        reaches_axis = np.flatnonzero(right[:, 0])
-        has_base = True
-        notes.append("added a flat base: the support does not reach the base")
+        surviving = (top - bottom) * pixel
+        extended, pad, depth = extrapolate_base(right, thickness / pixel,
+                                                BASE_DEPTH * surviving / pixel)
+        if extended is None:
+            notes.append("no base inferred: the lowest rows show no wall to continue")
+        else:
+            right, h0 = extended, h0 - pad * pixel
+            low_rows = np.flatnonzero(right.any(axis=1))
+            bottom, top = low_rows.min(), low_rows.max()
+            mid = (bottom + top) / 2.0
+            reaches_axis = np.flatnonzero(right[:, 0])
+            has_base = True
+            notes.append(
+                f"inferred a base (nothing below the lowest break shows it): the wall "
+                f"continued {depth * pixel:.4g} down its own curve and closed by a floor "
+                f"of the wall thickness at height {h0 + bottom * pixel:.4g}")
     has_rim = not bool(np.any(reaches_axis > mid))
 
     right = ndimage.binary_fill_holes(remove_diagonal_contacts(right))

@@ -6,9 +6,12 @@ Per height band the evidence differs. Where the support exists at a height
 damage runs all the way round (a neck or a base lost all round), no copy
 exists; there the profile (`core.profile`), completed across the gap or
 extrapolated to close a lost base, is revolved and the part of it that
-neither the original nor the copies cover becomes the fill. Both fills are
-then checked against the input (`check_fill`) so that the repair never adds
-what contradicts it.
+neither the original nor the copies cover becomes the fill. That holds at
+every height: where the copies leave a hole (too few of them reach it, or
+the check dropped them), the profile fills it as revolve mode would, except
+at heights where the profile disagrees with the support. Both fills are
+checked against the input (`check_fill`) so that the repair never adds what
+contradicts it.
 """
 
 from __future__ import annotations
@@ -101,10 +104,13 @@ def repair_auto(
     blend : bool
         Blend the copies by non-rigid ICP (False: rigid copies).
     complete_base : bool
-        Close a base lost all round, with nothing below the break to show
-        where it was, by a floor of the wall's own thickness under the
-        lowest surviving wall (see `core.profile`). Off by default: that
-        height is a guess. A foot sherd below the break is always joined.
+        Infer a base lost all round, with nothing below the break to show
+        where it was: the lowest wall is continued down its own curve (at
+        most `core.profile.BASE_DEPTH` of the surviving height, never past
+        where it would meet the axis) and closed by a floor of the wall's
+        thickness (see `core.profile.extrapolate_base`). Off by default: that
+        height is a guess, and a guess too low or too high scores below the
+        input. A foot sherd below the break is always joined.
     segments : int, optional
         Angular resolution of the revolved profile.
     fill_tolerance : float
@@ -175,17 +181,18 @@ def repair_auto(
         on_clean[clean.vertex_map[kept & support]] = True
         evidence = HeightEvidence(OV[on_clean], axis, 2.0 * edge, profile)
         keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
-                                  evidence=evidence, unseen_only=True)
+                                  evidence=evidence)
         PV, PF = drop_small_parts(PV, PF, keep)
         note = describe_failures(counts, "profile")
         if note:
             notes.append(note)
         if len(PF):
-            notes.append(f"the profile fills {len(PF)} triangles where no angle shows the "
-                         "surface")
+            notes.append(f"the profile fills {len(PF)} triangles where neither the input nor "
+                         "a rotated copy shows the surface")
         if not profile.has_base:
             notes.append("nothing below the lowest break shows the base: none is invented "
-                         "(complete_base=True closes it under the lowest surviving wall)")
+                         "(complete_base=True infers one by continuing the wall down its "
+                         "own curve)")
         notes += [n for n in profile.notes if n not in notes]
     timings["check"] = time.perf_counter() - t
 

@@ -51,8 +51,9 @@ def test_a_neck_lost_all_round_is_filled_from_the_profile_and_the_lip_from_copie
     result = repair(broken.V, broken.F, broken.axis, mask, rng=0)
     assert result.mode == "auto"
     after = reference.score(*result.repaired)
-    # (At 6000 vertices; about 0.9 at the benchmark's 50k.)
-    assert won_back(after, before) > 0.5, f"E {before:.3f} -> {after:.3f}"
+    # The outer and inner wall continued across by splines: 0.77 here (0.55 when the
+    # bridge followed the outer edge's end directions only).
+    assert won_back(after, before) > 0.7, f"E {before:.3f} -> {after:.3f}"
     fill_V, fill_F = result.fill
     diag = np.linalg.norm(np.ptp(intact.V, axis=0))
     # The fill lies on the intact pot: copies and profile alike.
@@ -76,21 +77,48 @@ def test_a_base_lost_all_round_with_a_foot_sherd_is_joined_across(base_with_foot
     assert result.profile.has_base
 
 
-def test_a_base_lost_with_nothing_below_is_not_invented_unless_asked():
+def test_a_base_lost_with_nothing_below_is_inferred_only_when_asked_and_said_so():
     _, broken, mask, reference = broken_case("vase", 7, low=-0.06, high=0.15)
     before = reference.score(broken.V, broken.F)
     plain = repair(broken.V, broken.F, broken.axis, mask, rng=0)
     assert any("none is invented" in note for note in plain.notes)
     assert not plain.profile.has_base
-    assert reference.score(*plain.repaired) >= before
+    plain_after = reference.score(*plain.repaired)
+    assert plain_after >= before
     closed = repair(broken.V, broken.F, broken.axis, mask, rng=0, complete_base=True)
     assert closed.profile.has_base
-    # The floor closes the bottom: fill reaching the axis below the lowest surviving wall.
+    inferred = [note for note in closed.notes if "inferred a base" in note]
+    assert len(inferred) == 1 and "at height" in inferred[0]
+    # The wall goes on down its own curve and a floor closes it, below the lowest
+    # surviving wall and at most BASE_DEPTH of the surviving height lower.
     fill_V = closed.fill[0]
+    h = heights_of(fill_V, broken.axis)
     radius = np.linalg.norm(np.cross(fill_V - broken.axis.point, broken.axis.direction), axis=1)
-    lowest = heights_of(broken.V, broken.axis).min()
-    floor = (radius < 0.05) & (heights_of(fill_V, broken.axis) < lowest + 0.1)
+    surviving = heights_of(broken.V, broken.axis)
+    lowest, height = surviving.min(), np.ptp(surviving)
+    floor = radius < 0.05
     assert floor.any()
+    assert (h[floor] < lowest).all() and (h[floor] > lowest - 0.16 * height).all()
+    # Here (a base lost up to 0.15 of the height) the inferred base wins most of it back.
+    after = reference.score(*closed.repaired)
+    assert won_back(after, before) > won_back(plain_after, before) + 0.3, (
+        f"E {before:.3f}: plain {plain_after:.3f}, inferred {after:.3f}")
+
+
+def test_auto_is_never_below_revolve_where_copies_leave_holes():
+    """A jar with a handle lost its base, a foot sherd left: the copies cover only part of
+    the heights the sherd shows; the profile fills the rest (auto 0.33 against revolve
+    0.73 when the profile was kept off every height some angle shows)."""
+    intact = synthetic.make_pot("jar", rng=5, n_vertices=6000, handles=1)
+    broken = synthetic.break_band(intact, -0.01, 0.18, fragment=0.3, rng=6)
+    mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
+    reference = CompletionReference(intact.V, intact.F, n_points=60_000, rng=0)
+    before = reference.score(broken.V, broken.F)
+    repairer = Repairer(broken.V, broken.F, broken.axis, mask)
+    score = {mode: reference.score(*repairer.run(mode=mode, rng=0).repaired) for mode in MODES}
+    assert score["auto"] >= before
+    assert won_back(score["auto"], before) > 0.6, score
+    assert score["auto"] >= max(score["rotate"], score["revolve"]) - 0.005, score
 
 
 def test_never_worse_than_the_input_in_any_mode_when_most_of_the_body_is_lost():
