@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import igl
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
 from .repair_revolve import submesh
@@ -28,38 +29,78 @@ def _to_half_plane(P, axis):
     return np.stack([np.hypot(Q[:, 0], Q[:, 2]), Q[:, 1]], axis=1)
 
 
-def polygon_signed_distance(points, polygon, chunk=4096):
+def _segment_distance(X, A, AB, length2):
+    """Distance from each point X (k, 2) to segments A + t AB ((k or 1), c, 2), and t."""
+    t = np.clip(((X[:, None, :] - A) * AB).sum(-1) / length2, 0.0, 1.0)
+    nearest = A + t[..., None] * AB
+    return np.sqrt(((X[:, None, :] - nearest) ** 2).sum(-1)), t
+
+
+def polygon_signed_distance(points, polygon, candidates=8):
     """Distance of 2D points to a closed polygon's boundary, negative inside.
+
+    The edges at the `candidates` nearest vertices (a KD-tree query) and
+    the few edges over twice the median length are measured; a closer point
+    on another edge would have an end within the distance found plus half
+    the longest other edge, so the points whose candidates do not reach that
+    far (few, far from the polygon) are measured against every edge. The
+    sign comes from the nearest edge's side, or at a vertex from
+    the sum of its two edges' outward normals (exact for a simple polygon).
 
     Parameters
     ----------
     points : (k, 2) float
     polygon : (p, 2) float
-        Closed polygon, first vertex not repeated.
+        Closed polygon, counter-clockwise or clockwise, first vertex not repeated.
+    candidates : int
+        Nearest vertices whose edges are measured first.
 
     Returns
     -------
     (k,) float
     """
+    X = np.asarray(points, dtype=float).reshape(-1, 2)
     A = np.asarray(polygon, dtype=float)
+    p = len(A)
     B = np.roll(A, -1, axis=0)
     AB = B - A
     length2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-300)
-    out = np.empty(len(points))
-    for start in range(0, len(points), chunk):
-        X = points[start:start + chunk]
-        AX = X[:, None, :] - A[None]
-        t = np.clip(np.einsum("kpi,pi->kp", AX, AB) / length2, 0.0, 1.0)
-        nearest = A[None] + t[..., None] * AB[None]
-        dist = np.sqrt(((X[:, None, :] - nearest) ** 2).sum(-1)).min(axis=1)
-        # Even-odd rule: crossings of a ray towards +r.
-        y, x = X[:, None, 1], X[:, None, 0]
-        straddle = (A[None, :, 1] > y) != (B[None, :, 1] > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_cross = A[None, :, 0] + (y - A[None, :, 1]) * AB[None, :, 0] / AB[None, :, 1]
-        inside = (straddle & (x < x_cross)).sum(axis=1) % 2 == 1
-        out[start:start + chunk] = np.where(inside, -dist, dist)
-    return out
+    r, h = A[:, 0], A[:, 1]
+    orientation = 1.0 if np.sum(r * np.roll(h, -1) - np.roll(r, -1) * h) > 0 else -1.0
+    # Outward normal of each edge (to its right for a counter-clockwise polygon).
+    normal = orientation * np.stack([AB[:, 1], -AB[:, 0]], axis=1) / np.sqrt(length2)[:, None]
+    vertex_normal = normal + np.roll(normal, 1, axis=0)  # edges p-1 and p meet at vertex p
+    k = min(candidates, p)
+    near_d, near_i = cKDTree(A).query(X, k=k)
+    near_d, near_i = near_d.reshape(len(X), k), near_i.reshape(len(X), k)
+    # Edges starting and ending at each candidate vertex, and the few long ones (a base
+    # along the axis) for every point.
+    length = np.sqrt(length2)
+    long = np.flatnonzero(length > 2.0 * np.median(length))
+    edges = np.concatenate([near_i, (near_i - 1) % p,
+                            np.broadcast_to(long, (len(X), len(long)))], axis=1)
+    dist, t = _segment_distance(X, A[edges], AB[edges], length2[edges])
+    best = np.argmin(dist, axis=1)
+    edge = edges[np.arange(len(X)), best]
+    t_best = t[np.arange(len(X)), best]
+    d = dist[np.arange(len(X)), best]
+    # A closer point on an edge not measured has an end within d + half that edge.
+    short = np.delete(length, long)
+    longest = float(short.max()) if len(short) else 0.0
+    unsure = (k < p) & (near_d[:, -1] < d + 0.5 * longest)
+    for start in range(0, int(unsure.sum()), 1024):
+        which = np.flatnonzero(unsure)[start:start + 1024]
+        dist_all, t_all = _segment_distance(X[which], A[None], AB[None], length2[None])
+        best_all = np.argmin(dist_all, axis=1)
+        edge[which] = best_all
+        t_best[which] = t_all[np.arange(len(which)), best_all]
+        d[which] = dist_all[np.arange(len(which)), best_all]
+    # Side of the nearest feature: the edge itself, or the vertex at either end.
+    at_start, at_end = t_best <= 0.0, t_best >= 1.0
+    vertex = np.where(at_end, (edge + 1) % p, edge)
+    direction = np.where((at_start | at_end)[:, None], vertex_normal[vertex], normal[edge])
+    outside = np.einsum("ij,ij->i", X - A[vertex], direction) > 0
+    return np.where(outside, d, -d)
 
 
 def _face_normals(V, F):

@@ -164,3 +164,25 @@ def test_polygon_signed_distance_is_negative_inside():
     points = np.array([[0.5, 0.5], [0.5, 0.9], [2.0, 0.5], [0.5, -0.25]])
     np.testing.assert_allclose(polygon_signed_distance(points, square),
                                [-0.5, -0.1, 1.0, 0.25])
+
+
+def test_polygon_signed_distance_matches_every_edge_measured():
+    """The KD-tree shortcut gives what measuring every edge gives, near and far, on a
+    profile-like polygon with one long edge along the axis."""
+    s = np.linspace(0, np.pi, 200)
+    outer = np.c_[0.3 + 0.1 * np.sin(3 * s), s / np.pi]
+    inner = outer[::-1] - [0.05, 0.0]
+    polygon = np.vstack([[0.0, -0.05], [0.3, -0.05], outer, inner[:-20], [0.0, 0.3]])
+    rng = np.random.default_rng(0)
+    points = np.vstack([rng.uniform([-0.2, -0.3], [0.7, 1.3], size=(2000, 2)),
+                        polygon + rng.normal(0.0, 0.01, polygon.shape)])
+    A, AB = polygon, np.roll(polygon, -1, axis=0) - polygon
+    t = np.clip(np.einsum("kpi,pi->kp", points[:, None] - A, AB) / (AB**2).sum(1), 0, 1)
+    distance = np.linalg.norm(points[:, None] - (A + t[..., None] * AB), axis=2).min(axis=1)
+    y = points[:, None, 1]
+    B = A + AB
+    crosses = ((A[:, 1] > y) != (B[:, 1] > y)) & (
+        points[:, None, 0] < A[:, 0] + (y - A[:, 1]) * AB[:, 0] / np.where(AB[:, 1], AB[:, 1], 1))
+    inside = crosses.sum(axis=1) % 2 == 1
+    np.testing.assert_allclose(polygon_signed_distance(points, polygon),
+                               np.where(inside, -distance, distance), atol=1e-12)
