@@ -561,7 +561,8 @@ class AXISYM_OT_repair(NeedsSupport, WorkerOperator, bpy.types.Operator):
         description="Angular steps of the revolved solid (0: from the mesh's edge length)")
     complete_base: BoolProperty(
         name="Complete the base", default=helpers.REPAIR_DEFAULTS["revolve"]["complete_base"],
-        description="Add a flat base if the support does not reach the base")
+        description="Infer a base lost all round: the lowest wall continued down its curve "
+                    "and closed by a floor (its height is a guess)")
 
     def _gather(self, context):
         obj = context.active_object
@@ -735,7 +736,8 @@ class AXISYM_OT_export_profile(NeedsSupport, bpy.types.Operator, ExportHelper):
     units: EnumProperty(name="Scan units", items=UNIT_ITEMS, default="mm",
                         description="What one Blender unit of the scan is (for the scale bar)")
     complete_base: BoolProperty(name="Complete the base", default=False,
-                                description="Add a flat base if the support does not reach it")
+                                description="Infer a base lost all round (its height is a "
+                                            "guess)")
 
     def execute(self, context):
         obj = context.active_object
