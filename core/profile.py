@@ -127,6 +127,50 @@ class Profile:
         }
 
 
+@dataclass(frozen=True)
+class SectionGrid:
+    """The raster a section is drawn on: row = height, column = radius.
+
+    The image of the samples is mirrored across the axis (so that closing
+    fills across it): its columns ``axis_column + c`` and
+    ``axis_column - 1 - c`` both hold radius column ``c``; the right half
+    (from `axis_column` on) is the section itself.
+
+    Attributes
+    ----------
+    pixel : float
+        Pixel size.
+    axis_column : int
+        Column of the mirrored image where the axis lies (r = 0 is a pixel edge).
+    h0 : float
+        Height of the bottom edge of row 0.
+    """
+
+    pixel: float
+    axis_column: int
+    h0: float
+
+    def row(self, h):
+        """Row index of heights `h` (k,)."""
+        return np.floor((h - self.h0) / self.pixel).astype(np.int64)
+
+    def column(self, r):
+        """Radius column (right half, from 0) of radii `r` (k,)."""
+        return np.floor(r / self.pixel).astype(np.int64)
+
+    def height(self, row):
+        """Height of the bottom edge of `row`."""
+        return self.h0 + row * self.pixel
+
+    def to_half_plane(self, corners):
+        """(r, h) (k, 2) of pixel corners (k, 2) given as (column, row) of the right half."""
+        return np.stack([corners[:, 0] * self.pixel, self.height(corners[:, 1])], axis=1)
+
+    def lowered(self, rows):
+        """The same grid with `rows` rows added below row 0."""
+        return SectionGrid(self.pixel, self.axis_column, self.h0 - rows * self.pixel)
+
+
 def sample_surface(V, F, n, rng):
     """Area-uniform random points on a triangle mesh.
 
@@ -254,7 +298,7 @@ def outward_sign(rh, n2, bins=50):
     return 1 if agree > 0.7 else -1 if agree < 0.3 else 0
 
 
-def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_samples=20):
+def thicken_one_sided_walls(section, grid, rh, n2, thickness, min_samples=20):
     """Give a wall seen from one side only (the other missing at every angle) its thickness.
 
     Stretches of the section thinner than 0.6 wall thicknesses are such
@@ -262,16 +306,28 @@ def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_sam
     wall thickness is added. Needs consistently oriented normals; without
     them nothing is done.
 
+    Parameters
+    ----------
+    section : (ny, nx) bool
+        The mirrored section image on `grid`.
+    grid : SectionGrid
+    rh : (n, 2) float
+        Samples (r, h).
+    n2 : (n, 2) float
+        Their in-plane normals.
+    thickness : float
+        Wall thickness.
+
     Returns the new mirrored section image and the number of samples used.
     """
+    pixel, half = grid.pixel, grid.axis_column
     sign = outward_sign(rh, n2)
     if sign == 0:
         return section, 0
     radius = 0.3 * thickness / pixel
     core = ndimage.distance_transform_edt(section) > radius
     thin = section & ~(ndimage.distance_transform_edt(~core) <= radius)
-    col = np.floor(rh[:, 0] / pixel).astype(np.int64)
-    row = np.floor((rh[:, 1] - h0) / pixel).astype(np.int64)
+    col, row = grid.column(rh[:, 0]), grid.row(rh[:, 1])
     on_thin = thin[row, half + col] & (np.linalg.norm(n2, axis=1) > 0.5)
     if on_thin.sum() < min_samples:
         return section, 0
@@ -280,8 +336,7 @@ def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_sam
     behind = rh[on_thin][:, None, :] - steps[None, :, None] * normal[:, None, :]
     behind = behind.reshape(-1, 2)
     behind = behind[behind[:, 0] >= 0]
-    col = np.floor(behind[:, 0] / pixel).astype(np.int64)
-    row = np.floor((behind[:, 1] - h0) / pixel).astype(np.int64)
+    col, row = grid.column(behind[:, 0]), grid.row(behind[:, 1])
     ok = (row >= 0) & (row < section.shape[0]) & (col < half)
     added = np.zeros_like(section)
     added[row[ok], half + col[ok]] = True
@@ -713,6 +768,175 @@ def fit_to_samples(X, movable, tree, rh, radius, min_samples=6):
     return Y
 
 
+def _support_faces(V, F, support_mask):
+    """The cleaned mesh and the faces of it with all three vertices on the support.
+
+    Returns (Vc, Fc) and the mesh's diagonal and mean edge length.
+    """
+    n_input = len(np.asarray(V))
+    clean = validate_mesh(V, F)
+    Vc, Fc = clean.V, clean.F
+    diag, spacing = mesh_scale(Vc, Fc)
+    if support_mask is not None:
+        mask = np.asarray(support_mask, dtype=bool).ravel()
+        if len(mask) != n_input:
+            raise ValueError(
+                f"support_mask has {len(mask)} entries but the mesh has {n_input} vertices"
+            )
+        on_clean = np.zeros(len(Vc), dtype=bool)
+        kept = clean.vertex_map >= 0
+        on_clean[clean.vertex_map[kept]] = mask[kept]
+        Fc = Fc[on_clean[Fc].all(axis=1)]
+        if len(Fc) < 50:
+            raise ValueError(
+                f"only {len(Fc)} faces lie on the symmetric support: "
+                "too little to extract a profile"
+            )
+    return Vc, Fc, diag, spacing
+
+
+def _half_plane_samples(V, F, axis, n_samples, diag, rng, notes):
+    """Samples of the revolved body in the half-plane, the wall thickness and the pixel size.
+
+    Returns rh (k, 2), their normals n2 (k, 2), the thickness, the pixel
+    size and the median angular coverage.
+    """
+    P, N = sample_surface(V, F, int(n_samples), rng)
+    r, h, theta, n2 = to_half_plane(P, N, axis)
+    keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
+    r, h, theta, n2 = r[keep], h[keep], theta[keep], n2[keep]
+    rh = np.stack([r, h], axis=1)
+    thickness = estimate_wall_thickness(rh, n2, diag, rng)
+    if thickness is None:
+        thickness = 0.02 * diag
+        notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
+    pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
+    # Again at a quarter of the wall thickness: a handle's root is a bump on the wall.
+    fine, _ = coverage_filter(r, h, theta, 2.0 * pixel)
+    rejected = 1.0 - keep.mean() * fine.mean()
+    if rejected > 0:
+        notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
+    return rh[fine], n2[fine], thickness, pixel, coverage
+
+
+def _closed_section(rh, n2, thickness, pixel, notes):
+    """The section image: the samples mirrored across the axis, closed and hole-filled.
+
+    Returns the right half (row = height, column = radius from the axis) and
+    its `SectionGrid`.
+    """
+    r, h = rh[:, 0], rh[:, 1]
+    # Wide enough to fill a floor of twice the wall thickness and to bridge a
+    # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
+    close_radius = 1.1 * thickness
+    pad = close_radius + 4 * pixel
+    half = int(np.ceil((r.max() + pad) / pixel))
+    grid = SectionGrid(pixel, half, h.min() - pad)
+    rows = int(np.ceil((h.max() + pad - grid.h0) / pixel))
+    col, row = grid.column(r), grid.row(h)
+    image = np.zeros((rows, 2 * half), dtype=bool)
+    image[row, half + col] = True
+    image[row, half - 1 - col] = True
+    # Closing by a disc (via distance transforms: exact discs of any radius).
+    grown = ndimage.distance_transform_edt(~image) <= close_radius / pixel
+    closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
+    closed |= image
+    section = ndimage.binary_fill_holes(closed)
+    section, thickened = thicken_one_sided_walls(section, grid, rh, n2, thickness)
+    if thickened:
+        notes.append(
+            f"gave {thickened} samples of a wall seen from one side only the wall thickness"
+        )
+    # The mirror image only served to close the section across the axis.
+    return section[:, half:], grid
+
+
+def _join_parts(right, grid, thickness, diag, notes):
+    """Bridge the section's separate parts (`bridge_parts`); returns it and the guessed heights."""
+    pixel = grid.pixel
+    right, gaps, dropped = bridge_parts(right, thickness / pixel)
+    guessed = []
+    for gap, how, span in gaps:
+        wall = ("a smooth wall of interpolated thickness" if how == "smooth"
+                else "a straight wall")
+        notes.append(
+            f"bridged a gap of {gap * pixel:.4g} between section parts with {wall} "
+            "(no angle shows it)"
+        )
+        if gap * pixel > MAX_BRIDGE * diag and span is not None:
+            guessed.append([grid.height(span[0]), grid.height(span[1] + 1)])
+            notes.append(
+                f"the gap of {gap * pixel:.4g} is too long to interpolate with confidence "
+                f"(over {MAX_BRIDGE:.0%} of the diagonal): heights "
+                f"{guessed[-1][0]:.4g} to {guessed[-1][1]:.4g} are a guess"
+            )
+    if dropped:
+        notes.append(f"dropped {dropped} small separate section parts")
+    return right, np.asarray(guessed, dtype=float).reshape(-1, 2)
+
+
+def _base_and_rim(right, grid, r_max, thickness, complete_base, notes):
+    """Close a base broken short of the axis, infer a lost one if asked; find base and rim.
+
+    Returns the section, its grid (lowered if rows were added below), and
+    whether it has a base and a rim.
+    """
+    pixel = grid.pixel
+    right, extended = extend_base_to_axis(
+        right, AXIS_GAP * r_max / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel
+    )
+    if extended:
+        notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
+    low_rows = np.flatnonzero(right.any(axis=1))
+    bottom, top = low_rows.min(), low_rows.max()
+    mid = (bottom + top) / 2.0
+    reaches_axis = np.flatnonzero(right[:, 0])
+    has_base = bool(np.any(reaches_axis < mid))
+    if complete_base and not has_base:
+        surviving = (top - bottom) * pixel
+        extended, pad, depth = extrapolate_base(right, thickness / pixel,
+                                                BASE_DEPTH * surviving / pixel)
+        if extended is None:
+            notes.append("no base inferred: the lowest rows show no wall to continue")
+        else:
+            right, grid = extended, grid.lowered(pad)
+            low_rows = np.flatnonzero(right.any(axis=1))
+            bottom, top = low_rows.min(), low_rows.max()
+            mid = (bottom + top) / 2.0
+            reaches_axis = np.flatnonzero(right[:, 0])
+            has_base = True
+            notes.append(
+                f"inferred a base (nothing below the lowest break shows it): the wall "
+                f"continued {depth * pixel:.4g} down its own curve and closed by a floor "
+                f"of the wall thickness at height {grid.height(bottom):.4g}")
+    has_rim = not bool(np.any(reaches_axis > mid))
+    return right, grid, has_base, has_rim
+
+
+def _trace_polygon(right, grid, rh, spacing):
+    """The section's boundary as a smooth polygon fitted to the samples, edges up to `spacing`."""
+    pixel = grid.pixel
+    right = ndimage.binary_fill_holes(remove_diagonal_contacts(right))
+    corners = trace_boundary(right)
+    X = grid.to_half_plane(corners)
+    on_axis = corners[:, 0] == 0
+    # Smooth away the staircase (closed loop), keeping axis vertices on the axis.
+    X = ndimage.gaussian_filter1d(X, sigma=1.5, axis=0, mode="wrap")
+    X[on_axis, 0] = 0.0
+    X[:, 0] = np.maximum(X[:, 0], 0.0)
+    tree = cKDTree(rh)
+    X = fit_to_samples(X, ~on_axis, tree, rh, radius=3.0 * pixel)
+    X[:, 0] = np.maximum(X[:, 0], 0.0)
+    run_ends = on_axis & ~(np.roll(on_axis, 1) & np.roll(on_axis, -1))
+    kept = douglas_peucker_closed(X, 0.2 * pixel, run_ends)
+    X, on_axis = X[kept], on_axis[kept]
+    X, on_axis = subdivide_closed(X, on_axis, spacing)
+    X[on_axis, 0] = 0.0
+    if not np.isfinite(X).all() or len(X) < 3:
+        raise ValueError("the extracted profile is degenerate")
+    return X
+
+
 def extract_profile(
     V,
     F,
@@ -758,140 +982,15 @@ def extract_profile(
         no closed section could be formed.
     """
     rng = np.random.default_rng(rng)
-    n_input = len(np.asarray(V))
-    clean = validate_mesh(V, F)
-    Vc, Fc = clean.V, clean.F
-    diag, spacing = mesh_scale(Vc, Fc)
     notes = []
-    if support_mask is not None:
-        mask = np.asarray(support_mask, dtype=bool).ravel()
-        if len(mask) != n_input:
-            raise ValueError(
-                f"support_mask has {len(mask)} entries but the mesh has {n_input} vertices"
-            )
-        on_clean = np.zeros(len(Vc), dtype=bool)
-        kept = clean.vertex_map >= 0
-        on_clean[clean.vertex_map[kept]] = mask[kept]
-        Fc = Fc[on_clean[Fc].all(axis=1)]
-        if len(Fc) < 50:
-            raise ValueError(
-                f"only {len(Fc)} faces lie on the symmetric support: "
-                "too little to extract a profile"
-            )
-
-    P, N = sample_surface(Vc, Fc, int(n_samples), rng)
-    r, h, theta, n2 = to_half_plane(P, N, axis)
-    keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
-    r, h, theta, n2 = r[keep], h[keep], theta[keep], n2[keep]
-    rh = np.stack([r, h], axis=1)
-
-    thickness = estimate_wall_thickness(rh, n2, diag, rng)
-    if thickness is None:
-        thickness = 0.02 * diag
-        notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
-    pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
-    # Again at a quarter of the wall thickness: a handle's root is a bump on the wall.
-    fine, _ = coverage_filter(r, h, theta, 2.0 * pixel)
-    rejected = 1.0 - keep.mean() * fine.mean()
-    if rejected > 0:
-        notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
-    r, h, rh, n2 = r[fine], h[fine], rh[fine], n2[fine]
-    # Wide enough to fill a floor of twice the wall thickness and to bridge a
-    # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
-    close_radius = 1.1 * thickness
-
-    # Image of the samples mirrored across the axis; r = 0 is a pixel edge.
-    pad = close_radius + 4 * pixel
-    half = int(np.ceil((r.max() + pad) / pixel))
-    h0 = h.min() - pad
-    rows = int(np.ceil((h.max() + pad - h0) / pixel))
-    col = np.floor(r / pixel).astype(np.int64)
-    row = np.floor((h - h0) / pixel).astype(np.int64)
-    image = np.zeros((rows, 2 * half), dtype=bool)
-    image[row, half + col] = True
-    image[row, half - 1 - col] = True
-
-    # Closing by a disc (via distance transforms: exact discs of any radius).
-    grown = ndimage.distance_transform_edt(~image) <= close_radius / pixel
-    closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
-    closed |= image
-    section = ndimage.binary_fill_holes(closed)
-    section, thickened = thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0)
-    if thickened:
-        notes.append(
-            f"gave {thickened} samples of a wall seen from one side only the wall thickness"
-        )
-
-    # The mirror image only served to close the section across the axis.
-    right, gaps, dropped = bridge_parts(section[:, half:], thickness / pixel)
-    guessed = []
-    for gap, how, span in gaps:
-        wall = ("a smooth wall of interpolated thickness" if how == "smooth"
-                else "a straight wall")
-        notes.append(
-            f"bridged a gap of {gap * pixel:.4g} between section parts with {wall} "
-            "(no angle shows it)"
-        )
-        if gap * pixel > MAX_BRIDGE * diag and span is not None:
-            guessed.append([h0 + span[0] * pixel, h0 + (span[1] + 1) * pixel])
-            notes.append(
-                f"the gap of {gap * pixel:.4g} is too long to interpolate with confidence "
-                f"(over {MAX_BRIDGE:.0%} of the diagonal): heights "
-                f"{guessed[-1][0]:.4g} to {guessed[-1][1]:.4g} are a guess"
-            )
-    if dropped:
-        notes.append(f"dropped {dropped} small separate section parts")
-
-    right, extended = extend_base_to_axis(
-        right, AXIS_GAP * r.max() / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel
-    )
-    if extended:
-        notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
-    low_rows = np.flatnonzero(right.any(axis=1))
-    bottom, top = low_rows.min(), low_rows.max()
-    mid = (bottom + top) / 2.0
-    reaches_axis = np.flatnonzero(right[:, 0])
-    has_base = bool(np.any(reaches_axis < mid))
-    if complete_base and not has_base:
-        surviving = (top - bottom) * pixel
-        extended, pad, depth = extrapolate_base(right, thickness / pixel,
-                                                BASE_DEPTH * surviving / pixel)
-        if extended is None:
-            notes.append("no base inferred: the lowest rows show no wall to continue")
-        else:
-            right, h0 = extended, h0 - pad * pixel
-            low_rows = np.flatnonzero(right.any(axis=1))
-            bottom, top = low_rows.min(), low_rows.max()
-            mid = (bottom + top) / 2.0
-            reaches_axis = np.flatnonzero(right[:, 0])
-            has_base = True
-            notes.append(
-                f"inferred a base (nothing below the lowest break shows it): the wall "
-                f"continued {depth * pixel:.4g} down its own curve and closed by a floor "
-                f"of the wall thickness at height {h0 + bottom * pixel:.4g}")
-    has_rim = not bool(np.any(reaches_axis > mid))
-
-    right = ndimage.binary_fill_holes(remove_diagonal_contacts(right))
-    corners = trace_boundary(right)
-    X = np.stack([corners[:, 0] * pixel, h0 + corners[:, 1] * pixel], axis=1)
-    on_axis = corners[:, 0] == 0
-
-    # Smooth away the staircase (closed loop), keeping axis vertices on the axis.
-    X = ndimage.gaussian_filter1d(X, sigma=1.5, axis=0, mode="wrap")
-    X[on_axis, 0] = 0.0
-    X[:, 0] = np.maximum(X[:, 0], 0.0)
-    tree = cKDTree(rh)
-    X = fit_to_samples(X, ~on_axis, tree, rh, radius=3.0 * pixel)
-    X[:, 0] = np.maximum(X[:, 0], 0.0)
-
-    run_ends = on_axis & ~(np.roll(on_axis, 1) & np.roll(on_axis, -1))
-    kept = douglas_peucker_closed(X, 0.2 * pixel, run_ends)
-    X, on_axis = X[kept], on_axis[kept]
-    X, on_axis = subdivide_closed(X, on_axis, spacing)
-    X[on_axis, 0] = 0.0
-    polygon = X
-    if not np.isfinite(polygon).all() or len(polygon) < 3:
-        raise ValueError("the extracted profile is degenerate")
+    Vc, Fc, diag, spacing = _support_faces(V, F, support_mask)
+    rh, n2, thickness, pixel, coverage = _half_plane_samples(Vc, Fc, axis, n_samples, diag,
+                                                             rng, notes)
+    right, grid = _closed_section(rh, n2, thickness, pixel, notes)
+    right, guessed = _join_parts(right, grid, thickness, diag, notes)
+    right, grid, has_base, has_rim = _base_and_rim(right, grid, rh[:, 0].max(), thickness,
+                                                   complete_base, notes)
+    polygon = _trace_polygon(right, grid, rh, spacing)
     return Profile(
         polygon=polygon,
         height_range=np.array([polygon[:, 1].min(), polygon[:, 1].max()]),
