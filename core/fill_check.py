@@ -18,9 +18,6 @@ from .repair_revolve import submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
-# The profile is not trusted at a height where more than this share of the support's
-# points lie over half a wall thickness from it.
-MISFIT_SHARE = 0.5
 
 
 def _to_half_plane(P, axis):
@@ -107,59 +104,8 @@ def _face_normals(V, F):
     return igl.per_face_normals(V, F, np.array([0.0, 0.0, 1.0]))
 
 
-class HeightEvidence:
-    """What the support shows at each height along the axis, in bins of `step`.
-
-    Parameters
-    ----------
-    support_V : (s, 3) float
-        Points on the symmetric support.
-    axis : Axis
-    step : float
-        Bin height (about two edge lengths: a bin of intact surface is never empty).
-    profile : Profile, optional
-        With a profile, the bins where it disagrees with the support are found too.
-
-    Attributes
-    ----------
-    shown : (b,) bool
-        Some support point, at any angle, lies in the bin.
-    misfit : (b,) bool
-        The profile lies farther than half the wall thickness from more than
-        `MISFIT_SHARE` of the support points in the bin: it cannot be trusted
-        there.
-    """
-
-    def __init__(self, support_V, axis, step, profile=None):
-        rh = _to_half_plane(support_V, axis)
-        self.axis = axis
-        self.step = float(step)
-        self.low = float(rh[:, 1].min()) - self.step
-        n_bins = int(np.ceil((rh[:, 1].max() + self.step - self.low) / self.step)) + 1
-        which = self.bins(rh[:, 1], n_bins)
-        self.n_bins = n_bins
-        self.shown = np.bincount(which, minlength=n_bins) > 0
-        self.misfit = np.zeros(n_bins, dtype=bool)
-        if profile is not None:
-            distance = np.abs(polygon_signed_distance(rh, profile.polygon))
-            far = distance > 0.5 * profile.wall_thickness
-            share = np.bincount(which, weights=far, minlength=n_bins) / np.maximum(
-                np.bincount(which, minlength=n_bins), 1)
-            self.misfit = self.shown & (share > MISFIT_SHARE)
-
-    def bins(self, h, n_bins=None):
-        n = self.n_bins if n_bins is None else n_bins
-        return np.clip(np.floor((h - self.low) / self.step).astype(np.int64), 0, n - 1)
-
-    def at(self, P):
-        """Bin index of points (k, 3), or -1 outside the support's height range."""
-        h = _to_half_plane(P, self.axis)[:, 1]
-        b = np.floor((h - self.low) / self.step).astype(np.int64)
-        return np.where((b < 0) | (b >= self.n_bins), -1, b)
-
-
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
-               edge=None, evidence=None):
+               edge=None):
     """Which fill triangles contradict the input: the never-worse check.
 
     A fill triangle fails when its centroid
@@ -171,8 +117,6 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
       (outside the vessel's envelope);
     - doubles fill that is already kept (`others`): within half a wall
       thickness of it and facing the same way (self-overlap);
-    - (profile fill, with `evidence`) lies at a height where the profile
-      disagrees with the support;
     - lies in a height range the profile only guessed (`Profile.guessed_heights`).
 
     Parameters
@@ -188,9 +132,6 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         Fill kept before this one.
     edge : float, optional
         Mean edge length of the original (default: measured).
-    evidence : HeightEvidence, optional
-        With it (fill made from the profile), fill is also dropped at heights
-        where the profile disagrees with the support.
 
     Returns
     -------
@@ -199,8 +140,7 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         How many triangles failed each test ("inside wall", "outside
         envelope", "overlap").
     """
-    counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "profile misfit": 0,
-              "guessed": 0}
+    counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "guessed": 0}
     if len(fill_F) == 0:
         return np.zeros(0, dtype=bool), counts
     if edge is None:
@@ -226,12 +166,6 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
             guessed |= (h > low) & (h < high)
         counts["guessed"] = int((guessed & keep).sum())
         keep &= ~guessed
-    if evidence is not None:
-        which = evidence.at(centroids)
-        grown = evidence.misfit | np.roll(evidence.misfit, 1) | np.roll(evidence.misfit, -1)
-        misfit = (which >= 0) & grown[np.maximum(which, 0)]
-        counts["profile misfit"] = int((misfit & keep).sum())
-        keep &= ~misfit
     if others is not None and len(others[1]):
         OV, OF = others
         sqr, face, _ = igl.point_mesh_squared_distance(centroids, OV, OF)

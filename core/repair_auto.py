@@ -8,10 +8,9 @@ exists; there the profile (`core.profile`), completed across the gap or
 extrapolated to close a lost base, is revolved and the part of it that
 neither the original nor the copies cover becomes the fill. That holds at
 every height: where the copies leave a hole (too few of them reach it, or
-the check dropped them), the profile fills it as revolve mode would, except
-at heights where the profile disagrees with the support. Both fills are
-checked against the input (`check_fill`) so that the repair never adds what
-contradicts it.
+the check dropped them), the profile fills it as revolve mode would. Both
+fills are checked against the input (`check_fill`) so that the repair never
+adds what contradicts it.
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ import igl
 import numpy as np
 
 from .axis import Axis
-from .fill_check import HeightEvidence, check_fill, describe_failures, drop_small_parts
+from .fill_check import check_fill, describe_failures, drop_small_parts
 from .nicp import DEFAULT_STIFFNESS
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
@@ -176,12 +175,7 @@ def repair_auto(
         sqr, _, _ = igl.point_mesh_squared_distance(centroids, covered_V, covered_F)
         uncovered = sqr > (fill_tolerance * diag) ** 2
         PV, PF = submesh(SV, SF[uncovered])
-        on_clean = np.zeros(len(OV), dtype=bool)
-        kept = clean.vertex_map >= 0
-        on_clean[clean.vertex_map[kept & support]] = True
-        evidence = HeightEvidence(OV[on_clean], axis, 2.0 * edge, profile)
-        keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
-                                  evidence=evidence)
+        keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge)
         PV, PF = drop_small_parts(PV, PF, keep)
         note = describe_failures(counts, "profile")
         if note:
