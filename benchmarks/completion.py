@@ -46,8 +46,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core.completion import CompletionReference, occupancy  # noqa: E402
+from core.meshutil import is_watertight  # noqa: E402
 from core.repair import MODES, Repairer  # noqa: E402
-from core.repair_revolve import is_watertight  # noqa: E402
 from core.stitch import is_closed_manifold  # noqa: E402
 from devtools.synthetic import (  # noqa: E402
     KINDS,

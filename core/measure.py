@@ -56,7 +56,7 @@ from scipy.stats import t as student_t
 
 from .axis import Axis
 from .fps import farthest_point_sampling
-from .meshutil import vertex_areas
+from .meshutil import values_on_clean, vertex_areas
 from .orientation import (
     Orientation,
     angular_coverage,
@@ -678,10 +678,7 @@ def _clean_mesh_and_mask(V, F, support_mask):
     if len(given) != n_input:
         raise ValueError(f"support_mask has {len(given)} entries but the mesh has "
                          f"{n_input} vertices")
-    mask = np.zeros(len(clean.V), dtype=bool)
-    kept = clean.vertex_map >= 0
-    mask[clean.vertex_map[kept]] = given[kept]
-    return clean.V, clean.F, mask
+    return clean.V, clean.F, values_on_clean(given, clean.vertex_map, len(clean.V))
 
 
 def _refit_values(Vc, Fc, mask, axis, up, refits, n_samples, rng, progress, *, rim, base):

@@ -30,7 +30,7 @@ import scipy.sparse as sp
 
 from .axis import Axis
 from .frame import UnitFrame
-from .meshutil import face_areas, vertex_areas, weighted_median
+from .meshutil import face_areas, values_on_clean, vertex_areas, weighted_median
 from .validate import validate_mesh, validate_points
 
 TUKEY_C = 4.685  # 95 % efficiency under Gaussian residuals
@@ -373,11 +373,7 @@ def normal_line_axis_mesh(V, F, weights=None, rng=None, iterations=30, smoothing
         weights = np.asarray(weights, dtype=float).reshape(-1)
         if len(weights) != len(mesh.vertex_map):
             raise ValueError(f"weights must have one value per vertex ({len(mesh.vertex_map)})")
-        per_clean = np.zeros(len(mesh.V))
-        kept = mesh.vertex_map >= 0
-        # Merged duplicates share one clean vertex: keep the largest weight.
-        np.maximum.at(per_clean, mesh.vertex_map[kept], weights[kept])
-        area = area * per_clean
+        area = area * values_on_clean(weights, mesh.vertex_map, len(mesh.V))
     axis = fit_normal_lines(mesh.V, N, area, rng, iterations=iterations).axis
     return frame.axis_from_unit(axis)
 

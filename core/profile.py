@@ -26,8 +26,9 @@ extraction works on an occupancy image of those (r, h) samples:
 Where the support is missing (a pot cut below the rim or above the base),
 the section is closed across the break by the closing of step 4: the profile
 ends where the evidence ends, with a flat face across the wall; no rim or
-base is invented. `complete_base=True` adds a flat base of the estimated
-wall thickness under a section that does not reach the axis at the bottom.
+base is invented. `complete_base=True` infers a base under a section that
+does not reach the axis at the bottom: the lowest wall continued down its own
+curve and closed by a floor of the estimated wall thickness.
 """
 
 from __future__ import annotations
@@ -35,16 +36,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
+from scipy import interpolate, ndimage
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .axis import Axis, frame_from_axis
+from .meshutil import values_on_clean
 from .validate import mesh_scale, validated_mesh
 
 ANGLE_BINS = 48
 AXIS_GAP = 0.5  # the base is extended to the axis across at most this share of the radius
 # A wall interpolated across a gap longer than this share of the diagonal is a guess.
 MAX_BRIDGE = 0.3
+# A base inferred below the lowest surviving wall lies at most this share of the
+# surviving height further down.
+BASE_DEPTH = 0.15
 
 
 @dataclass
@@ -121,6 +126,50 @@ class Profile:
             "guessed_heights": np.asarray(self.guessed_heights).tolist(),
             "notes": list(self.notes),
         }
+
+
+@dataclass(frozen=True)
+class SectionGrid:
+    """The raster a section is drawn on: row = height, column = radius.
+
+    The image of the samples is mirrored across the axis (so that closing
+    fills across it): its columns ``axis_column + c`` and
+    ``axis_column - 1 - c`` both hold radius column ``c``; the right half
+    (from `axis_column` on) is the section itself.
+
+    Attributes
+    ----------
+    pixel : float
+        Pixel size.
+    axis_column : int
+        Column of the mirrored image where the axis lies (r = 0 is a pixel edge).
+    h0 : float
+        Height of the bottom edge of row 0.
+    """
+
+    pixel: float
+    axis_column: int
+    h0: float
+
+    def row(self, h):
+        """Row index of heights `h` (k,)."""
+        return np.floor((h - self.h0) / self.pixel).astype(np.int64)
+
+    def column(self, r):
+        """Radius column (right half, from 0) of radii `r` (k,)."""
+        return np.floor(r / self.pixel).astype(np.int64)
+
+    def height(self, row):
+        """Height of the bottom edge of `row`."""
+        return self.h0 + row * self.pixel
+
+    def to_half_plane(self, corners):
+        """(r, h) (k, 2) of pixel corners (k, 2) given as (column, row) of the right half."""
+        return np.stack([corners[:, 0] * self.pixel, self.height(corners[:, 1])], axis=1)
+
+    def lowered(self, rows):
+        """The same grid with `rows` rows added below row 0."""
+        return SectionGrid(self.pixel, self.axis_column, self.h0 - rows * self.pixel)
 
 
 def sample_surface(V, F, n, rng):
@@ -250,7 +299,7 @@ def outward_sign(rh, n2, bins=50):
     return 1 if agree > 0.7 else -1 if agree < 0.3 else 0
 
 
-def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_samples=20):
+def thicken_one_sided_walls(section, grid, rh, n2, thickness, min_samples=20):
     """Give a wall seen from one side only (the other missing at every angle) its thickness.
 
     Stretches of the section thinner than 0.6 wall thicknesses are such
@@ -258,16 +307,28 @@ def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_sam
     wall thickness is added. Needs consistently oriented normals; without
     them nothing is done.
 
+    Parameters
+    ----------
+    section : (ny, nx) bool
+        The mirrored section image on `grid`.
+    grid : SectionGrid
+    rh : (n, 2) float
+        Samples (r, h).
+    n2 : (n, 2) float
+        Their in-plane normals.
+    thickness : float
+        Wall thickness.
+
     Returns the new mirrored section image and the number of samples used.
     """
+    pixel, half = grid.pixel, grid.axis_column
     sign = outward_sign(rh, n2)
     if sign == 0:
         return section, 0
     radius = 0.3 * thickness / pixel
     core = ndimage.distance_transform_edt(section) > radius
     thin = section & ~(ndimage.distance_transform_edt(~core) <= radius)
-    col = np.floor(rh[:, 0] / pixel).astype(np.int64)
-    row = np.floor((rh[:, 1] - h0) / pixel).astype(np.int64)
+    col, row = grid.column(rh[:, 0]), grid.row(rh[:, 1])
     on_thin = thin[row, half + col] & (np.linalg.norm(n2, axis=1) > 0.5)
     if on_thin.sum() < min_samples:
         return section, 0
@@ -276,8 +337,7 @@ def thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0, min_sam
     behind = rh[on_thin][:, None, :] - steps[None, :, None] * normal[:, None, :]
     behind = behind.reshape(-1, 2)
     behind = behind[behind[:, 0] >= 0]
-    col = np.floor(behind[:, 0] / pixel).astype(np.int64)
-    row = np.floor((behind[:, 1] - h0) / pixel).astype(np.int64)
+    col, row = grid.column(behind[:, 0]), grid.row(behind[:, 1])
     ok = (row >= 0) & (row < section.shape[0]) & (col < half)
     added = np.zeros_like(section)
     added[row[ok], half + col[ok]] = True
@@ -313,24 +373,69 @@ def _wall_end(B, rows, end_row, thickness):
     return float(intercept + slope * end_row), width, float(slope)
 
 
-def _smooth_bridge(below, above, thickness):
-    """Fill the rows between a section part `below` and one `above` with a smooth wall.
+def _wall_edges(B, rows):
+    """Outer and inner edge of the outermost run of pixels in each of `rows` that holds any.
 
-    The wall's outer edge follows the cubic Hermite curve that leaves each
-    part's end along that part's own direction; its width goes linearly from
-    the wall width at one end to that at the other, so the thickness is
-    carried across. Returns the pixels to add, or None when either end shows no wall
-    to follow (then the caller bridges straight).
+    Returns (k, 3) float: row, outer edge column (past the last pixel), inner edge column.
     """
-    top_of_below = int(np.flatnonzero(below.any(axis=1)).max())
-    bottom_of_above = int(np.flatnonzero(above.any(axis=1)).min())
-    if bottom_of_above - top_of_below < 2:
-        return None
-    # The closing rounded each end into a cap about a wall thickness long: the wall's
-    # direction is read on the two wall thicknesses before it, and the bridge starts there.
-    cap = max(1, round(thickness))
+    out = []
+    for row in rows:
+        if not 0 <= row < B.shape[0]:
+            continue
+        cols = np.flatnonzero(B[row])
+        if len(cols) == 0:
+            continue
+        breaks = np.flatnonzero(np.diff(cols) > 1)
+        first = cols[breaks[-1] + 1] if len(breaks) else cols[0]
+        out.append((row, cols[-1] + 1.0, float(first)))
+    return np.asarray(out, dtype=float).reshape(-1, 3)
+
+
+def _shows_a_wall(edges, thickness):
+    """Whether most rows of `edges` (see `_wall_edges`) cross a wall, not a floor.
+
+    A wall's run is at most 1.5 wall thicknesses wide across its direction; a
+    floor or a foot ring joining it makes the run wider.
+    """
+    slope = np.polyfit(edges[:, 0], edges[:, 1], 1)[0]
+    wide = edges[:, 1] - edges[:, 2] > 1.5 * thickness * np.hypot(1.0, slope)
+    return float(np.mean(wide)) <= 0.3
+
+
+def _fill_rows(shape, rows, inner, outer):
+    """A (ny, nx) bool image with each of `rows` filled between its `inner` and `outer` edge."""
+    added = np.zeros(shape, dtype=bool)
+    cols = np.arange(shape[1]) + 0.5
+    for row, low, high in zip(rows, inner, outer, strict=True):
+        if 0 <= row < shape[0]:
+            added[row] = (cols >= max(low, 0)) & (cols <= high)
+    return added
+
+
+def _spline_bridge(lower, upper, rows):
+    """Outer and inner wall across the gap: a smoothing spline of each through both ends.
+
+    Each wall edge (outer and inner separately) is fitted by one cubic
+    smoothing spline (`scipy.interpolate.make_smoothing_spline`, smoothing
+    chosen by generalised cross-validation) to its rows on both sides of the
+    gap; across the gap the spline is the smoothest curve that continues both
+    ends' position, direction and bending, and so the thickness is carried
+    across from one end to the other.
+    """
+    x = np.r_[lower[:, 0], upper[:, 0]]
+    outer = interpolate.make_smoothing_spline(x, np.r_[lower[:, 1], upper[:, 1]])(rows)
+    inner = interpolate.make_smoothing_spline(x, np.r_[lower[:, 2], upper[:, 2]])(rows)
+    return outer, np.minimum(inner, outer - 2.0)
+
+
+def _hermite_bridge(below, above, start, stop, thickness):
+    """Outer edge along a cubic Hermite curve leaving each end along its direction.
+
+    The width goes linearly from the wall width at one end to that at the
+    other. Returns (outer, inner) per row of start..stop, or None when either
+    end shows no wall to follow.
+    """
     reach = max(3, round(2.0 * thickness))
-    start, stop = top_of_below - cap, bottom_of_above + cap
     lower = _wall_end(below, np.arange(max(0, start - reach), start + 1), start, thickness)
     upper = _wall_end(above, np.arange(stop, stop + reach + 1), stop, thickness)
     if lower is None or upper is None:
@@ -340,18 +445,45 @@ def _smooth_bridge(below, above, thickness):
     limit = 3.0
     m0, m1 = np.clip(m0, -limit, limit), np.clip(m1, -limit, limit)
     gap = stop - start
+    curve = interpolate.CubicHermiteSpline([start, stop], [c0, c1], [m0, m1])
     rows = np.arange(start, stop + 1)
-    t = (rows - start) / gap
-    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
-    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
-    outer = h00 * c0 + h10 * gap * m0 + h01 * c1 + h11 * gap * m1
-    width = np.maximum((1 - t) * w0 + t * w1, 2.0)
-    added = np.zeros_like(below)
-    cols = np.arange(below.shape[1])
-    for row, edge, w in zip(rows, outer, width, strict=True):
-        if 0 <= row < below.shape[0]:
-            added[row] = (cols + 0.5 >= max(edge - w, 0)) & (cols + 0.5 <= edge)
-    return added
+    width = np.maximum(w0 + (rows - start) / gap * (w1 - w0), 2.0)
+    outer = curve(rows)
+    return outer, outer - width
+
+
+def _smooth_bridge(below, above, thickness):
+    """Fill the rows between a section part `below` and one `above` with a smooth wall.
+
+    Where both ends show a wall (a shoulder below a lost neck, a lip sherd
+    above it), the outer and inner walls are continued across separately
+    (`_spline_bridge`). Where an end is a floor or foot ring (a foot sherd
+    below a lost base), whose rows show no inner wall to follow, the outer
+    wall follows a Hermite curve along the ends' directions with the width
+    interpolated (`_hermite_bridge`). Returns the pixels to add, or None when
+    an end shows no wall at all (then the caller bridges straight).
+    """
+    top_of_below = int(np.flatnonzero(below.any(axis=1)).max())
+    bottom_of_above = int(np.flatnonzero(above.any(axis=1)).min())
+    if bottom_of_above - top_of_below < 2:
+        return None
+    # The closing rounded each end into a cap about a wall thickness long: the bridge
+    # starts where it begins, and each end's wall is read on the rows before it.
+    cap = max(1, round(thickness))
+    start, stop = top_of_below - cap, bottom_of_above + cap
+    rows = np.arange(start, stop + 1)
+    window = max(3, round(min(4.0 * thickness, 0.3 * (stop - start))))
+    lower = _wall_edges(below, np.arange(start - window, start + 1))
+    upper = _wall_edges(above, np.arange(stop, stop + window + 1))
+    if (len(lower) >= 3 and len(upper) >= 3 and _shows_a_wall(lower, thickness)
+            and _shows_a_wall(upper, thickness)):
+        outer, inner = _spline_bridge(lower, upper, rows)
+    else:
+        edges = _hermite_bridge(below, above, start, stop, thickness)
+        if edges is None:
+            return None
+        outer, inner = edges
+    return _fill_rows(below.shape, rows, inner, outer)
 
 
 def bridge_parts(B, thickness, min_share=0.05):
@@ -450,6 +582,65 @@ def extend_base_to_axis(B, max_gap, near_bottom, reach):
     for row, first in zip(lower[band], start[band], strict=True):
         B[row, :first] = True
     return B, int(band.sum())
+
+
+def extrapolate_base(B, thickness, max_depth):
+    """Continue the lowest wall downward along its own curve and close it with a floor.
+
+    The outer and inner edges of the lowest stretch of wall (past the
+    rounded cap at the break) are fitted by quadratics in the row, so the
+    wall goes on bending as it did, and continued down by `max_depth` rows,
+    or less where the outer wall would reach the axis first; a floor of the
+    wall thickness then closes the bottom from the axis to the outer wall.
+
+    Parameters
+    ----------
+    B : (ny, nx) bool
+        The section (row = height, column = radius), base not reaching the axis.
+    thickness : float
+        Wall thickness in pixels.
+    max_depth : float
+        Most rows to continue the wall down by.
+
+    Returns
+    -------
+    B : (ny + pad, nx) bool or None
+        The section with `pad` rows added below (None when the lowest rows
+        show no wall to continue).
+    pad : int
+        Rows added at the bottom of the image (heights shift by that many).
+    depth : int
+        Rows the wall was continued down by.
+    """
+    rows = np.flatnonzero(B.any(axis=1))
+    cap = max(1, round(thickness))
+    start = int(rows.min()) + cap
+    window = max(4, round(4.0 * thickness))
+    edges = _wall_edges(B, np.arange(start, start + window + 1))
+    if len(edges) < 4 or not _shows_a_wall(edges, thickness):
+        return None, 0, 0
+    outer_fit = np.polyfit(edges[:, 0], edges[:, 1], 2)
+    inner_fit = np.polyfit(edges[:, 0], edges[:, 2], 2)
+    depth = max(1, round(max_depth))
+    below = start - np.arange(1, depth + 1)
+    outer = np.polyval(outer_fit, below)
+    # Stop where the outer wall would come within a floor's width of the axis.
+    reaches = np.flatnonzero(outer < 2.0 * thickness)
+    if len(reaches):
+        depth = max(1, int(reaches[0]))
+    floor_rows = max(2, round(thickness))
+    pad = max(0, depth + floor_rows - start + 2)
+    out = np.pad(B, ((pad, 0), (0, 0)))
+    start += pad
+    ext_rows = start - np.arange(0, depth + 1)
+    outer = np.clip(np.polyval(outer_fit, ext_rows - pad), 0, B.shape[1] - 1)
+    inner = np.minimum(np.polyval(inner_fit, ext_rows - pad), outer - 2.0)
+    out |= _fill_rows(out.shape, ext_rows, inner, outer)
+    bottom = start - depth
+    floor_outer = outer[-1]
+    out |= _fill_rows(out.shape, np.arange(bottom, bottom + floor_rows),
+                      np.zeros(floor_rows), np.full(floor_rows, floor_outer))
+    return ndimage.binary_fill_holes(out), pad, depth
 
 
 def trace_boundary(B):
@@ -578,6 +769,173 @@ def fit_to_samples(X, movable, tree, rh, radius, min_samples=6):
     return Y
 
 
+def _support_faces(V, F, support_mask, validated=False):
+    """The cleaned mesh and the faces of it with all three vertices on the support.
+
+    Returns (Vc, Fc) and the mesh's diagonal and mean edge length.
+    """
+    n_input = len(np.asarray(V))
+    clean = validated_mesh(V, F, validated)
+    Vc, Fc = clean.V, clean.F
+    diag, spacing = mesh_scale(Vc, Fc)
+    if support_mask is not None:
+        mask = np.asarray(support_mask, dtype=bool).ravel()
+        if len(mask) != n_input:
+            raise ValueError(
+                f"support_mask has {len(mask)} entries but the mesh has {n_input} vertices"
+            )
+        on_clean = values_on_clean(mask, clean.vertex_map, len(Vc))
+        Fc = Fc[on_clean[Fc].all(axis=1)]
+        if len(Fc) < 50:
+            raise ValueError(
+                f"only {len(Fc)} faces lie on the symmetric support: "
+                "too little to extract a profile"
+            )
+    return Vc, Fc, diag, spacing
+
+
+def _half_plane_samples(V, F, axis, n_samples, diag, rng, notes):
+    """Samples of the revolved body in the half-plane, the wall thickness and the pixel size.
+
+    Returns rh (k, 2), their normals n2 (k, 2), the thickness, the pixel
+    size and the median angular coverage.
+    """
+    P, N = sample_surface(V, F, int(n_samples), rng)
+    r, h, theta, n2 = to_half_plane(P, N, axis)
+    keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
+    r, h, theta, n2 = r[keep], h[keep], theta[keep], n2[keep]
+    rh = np.stack([r, h], axis=1)
+    thickness = estimate_wall_thickness(rh, n2, diag, rng)
+    if thickness is None:
+        thickness = 0.02 * diag
+        notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
+    pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
+    # Again at a quarter of the wall thickness: a handle's root is a bump on the wall.
+    fine, _ = coverage_filter(r, h, theta, 2.0 * pixel)
+    rejected = 1.0 - keep.mean() * fine.mean()
+    if rejected > 0:
+        notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
+    return rh[fine], n2[fine], thickness, pixel, coverage
+
+
+def _closed_section(rh, n2, thickness, pixel, notes):
+    """The section image: the samples mirrored across the axis, closed and hole-filled.
+
+    Returns the right half (row = height, column = radius from the axis) and
+    its `SectionGrid`.
+    """
+    r, h = rh[:, 0], rh[:, 1]
+    # Wide enough to fill a floor of twice the wall thickness and to bridge a
+    # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
+    close_radius = 1.1 * thickness
+    pad = close_radius + 4 * pixel
+    half = int(np.ceil((r.max() + pad) / pixel))
+    grid = SectionGrid(pixel, half, h.min() - pad)
+    rows = int(np.ceil((h.max() + pad - grid.h0) / pixel))
+    col, row = grid.column(r), grid.row(h)
+    image = np.zeros((rows, 2 * half), dtype=bool)
+    image[row, half + col] = True
+    image[row, half - 1 - col] = True
+    # Closing by a disc (via distance transforms: exact discs of any radius).
+    grown = ndimage.distance_transform_edt(~image) <= close_radius / pixel
+    closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
+    closed |= image
+    section = ndimage.binary_fill_holes(closed)
+    section, thickened = thicken_one_sided_walls(section, grid, rh, n2, thickness)
+    if thickened:
+        notes.append(
+            f"gave {thickened} samples of a wall seen from one side only the wall thickness"
+        )
+    # The mirror image only served to close the section across the axis.
+    return section[:, half:], grid
+
+
+def _join_parts(right, grid, thickness, diag, notes):
+    """Bridge the section's separate parts (`bridge_parts`); returns it and the guessed heights."""
+    pixel = grid.pixel
+    right, gaps, dropped = bridge_parts(right, thickness / pixel)
+    guessed = []
+    for gap, how, span in gaps:
+        wall = ("a smooth wall of interpolated thickness" if how == "smooth"
+                else "a straight wall")
+        notes.append(
+            f"bridged a gap of {gap * pixel:.4g} between section parts with {wall} "
+            "(no angle shows it)"
+        )
+        if gap * pixel > MAX_BRIDGE * diag and span is not None:
+            guessed.append([grid.height(span[0]), grid.height(span[1] + 1)])
+            notes.append(
+                f"the gap of {gap * pixel:.4g} is too long to interpolate with confidence "
+                f"(over {MAX_BRIDGE:.0%} of the diagonal): heights "
+                f"{guessed[-1][0]:.4g} to {guessed[-1][1]:.4g} are a guess"
+            )
+    if dropped:
+        notes.append(f"dropped {dropped} small separate section parts")
+    return right, np.asarray(guessed, dtype=float).reshape(-1, 2)
+
+
+def _base_and_rim(right, grid, r_max, thickness, complete_base, notes):
+    """Close a base broken short of the axis, infer a lost one if asked; find base and rim.
+
+    Returns the section, its grid (lowered if rows were added below), and
+    whether it has a base and a rim.
+    """
+    pixel = grid.pixel
+    right, extended = extend_base_to_axis(
+        right, AXIS_GAP * r_max / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel
+    )
+    if extended:
+        notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
+    low_rows = np.flatnonzero(right.any(axis=1))
+    bottom, top = low_rows.min(), low_rows.max()
+    mid = (bottom + top) / 2.0
+    reaches_axis = np.flatnonzero(right[:, 0])
+    has_base = bool(np.any(reaches_axis < mid))
+    if complete_base and not has_base:
+        surviving = (top - bottom) * pixel
+        extended, pad, depth = extrapolate_base(right, thickness / pixel,
+                                                BASE_DEPTH * surviving / pixel)
+        if extended is None:
+            notes.append("no base inferred: the lowest rows show no wall to continue")
+        else:
+            right, grid = extended, grid.lowered(pad)
+            low_rows = np.flatnonzero(right.any(axis=1))
+            bottom, top = low_rows.min(), low_rows.max()
+            mid = (bottom + top) / 2.0
+            reaches_axis = np.flatnonzero(right[:, 0])
+            has_base = True
+            notes.append(
+                f"inferred a base (nothing below the lowest break shows it): the wall "
+                f"continued {depth * pixel:.4g} down its own curve and closed by a floor "
+                f"of the wall thickness at height {grid.height(bottom):.4g}")
+    has_rim = not bool(np.any(reaches_axis > mid))
+    return right, grid, has_base, has_rim
+
+
+def _trace_polygon(right, grid, rh, spacing):
+    """The section's boundary as a smooth polygon fitted to the samples, edges up to `spacing`."""
+    pixel = grid.pixel
+    right = ndimage.binary_fill_holes(remove_diagonal_contacts(right))
+    corners = trace_boundary(right)
+    X = grid.to_half_plane(corners)
+    on_axis = corners[:, 0] == 0
+    # Smooth away the staircase (closed loop), keeping axis vertices on the axis.
+    X = ndimage.gaussian_filter1d(X, sigma=1.5, axis=0, mode="wrap")
+    X[on_axis, 0] = 0.0
+    X[:, 0] = np.maximum(X[:, 0], 0.0)
+    tree = cKDTree(rh)
+    X = fit_to_samples(X, ~on_axis, tree, rh, radius=3.0 * pixel)
+    X[:, 0] = np.maximum(X[:, 0], 0.0)
+    run_ends = on_axis & ~(np.roll(on_axis, 1) & np.roll(on_axis, -1))
+    kept = douglas_peucker_closed(X, 0.2 * pixel, run_ends)
+    X, on_axis = X[kept], on_axis[kept]
+    X, on_axis = subdivide_closed(X, on_axis, spacing)
+    X[on_axis, 0] = 0.0
+    if not np.isfinite(X).all() or len(X) < 3:
+        raise ValueError("the extracted profile is degenerate")
+    return X
+
+
 def extract_profile(
     V,
     F,
@@ -608,8 +966,10 @@ def extract_profile(
         Number of random surface samples.
     complete_base : bool
         If the section does not reach the axis at the bottom (the base is
-        missing from the evidence), add a flat base of the estimated wall
-        thickness under the lowest part of the wall.
+        missing from the evidence), infer one: the lowest wall is continued
+        down its own curve and closed by a floor of the wall thickness
+        (`extrapolate_base`, at most `BASE_DEPTH` of the surviving height
+        lower). The notes give the inferred base's height.
     validated : bool
         (V, F) came out of `core.validate.validate_mesh`: it is not validated again.
 
@@ -624,133 +984,15 @@ def extract_profile(
         no closed section could be formed.
     """
     rng = np.random.default_rng(rng)
-    n_input = len(np.asarray(V))
-    clean = validated_mesh(V, F, validated)
-    Vc, Fc = clean.V, clean.F
-    diag, spacing = mesh_scale(Vc, Fc)
     notes = []
-    if support_mask is not None:
-        mask = np.asarray(support_mask, dtype=bool).ravel()
-        if len(mask) != n_input:
-            raise ValueError(
-                f"support_mask has {len(mask)} entries but the mesh has {n_input} vertices"
-            )
-        on_clean = np.zeros(len(Vc), dtype=bool)
-        kept = clean.vertex_map >= 0
-        on_clean[clean.vertex_map[kept]] = mask[kept]
-        Fc = Fc[on_clean[Fc].all(axis=1)]
-        if len(Fc) < 50:
-            raise ValueError(
-                f"only {len(Fc)} faces lie on the symmetric support: "
-                "too little to extract a profile"
-            )
-
-    P, N = sample_surface(Vc, Fc, int(n_samples), rng)
-    r, h, theta, n2 = to_half_plane(P, N, axis)
-    keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
-    r, h, theta, n2 = r[keep], h[keep], theta[keep], n2[keep]
-    rh = np.stack([r, h], axis=1)
-
-    thickness = estimate_wall_thickness(rh, n2, diag, rng)
-    if thickness is None:
-        thickness = 0.02 * diag
-        notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
-    pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
-    # Again at a quarter of the wall thickness: a handle's root is a bump on the wall.
-    fine, _ = coverage_filter(r, h, theta, 2.0 * pixel)
-    rejected = 1.0 - keep.mean() * fine.mean()
-    if rejected > 0:
-        notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
-    r, h, rh, n2 = r[fine], h[fine], rh[fine], n2[fine]
-    # Wide enough to fill a floor of twice the wall thickness and to bridge a
-    # broken end; a cavity narrower than 2.2 wall thicknesses gets filled.
-    close_radius = 1.1 * thickness
-
-    # Image of the samples mirrored across the axis; r = 0 is a pixel edge.
-    pad = close_radius + 4 * pixel
-    half = int(np.ceil((r.max() + pad) / pixel))
-    h0 = h.min() - pad
-    rows = int(np.ceil((h.max() + pad - h0) / pixel))
-    col = np.floor(r / pixel).astype(np.int64)
-    row = np.floor((h - h0) / pixel).astype(np.int64)
-    image = np.zeros((rows, 2 * half), dtype=bool)
-    image[row, half + col] = True
-    image[row, half - 1 - col] = True
-
-    # Closing by a disc (via distance transforms: exact discs of any radius).
-    grown = ndimage.distance_transform_edt(~image) <= close_radius / pixel
-    closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
-    closed |= image
-    section = ndimage.binary_fill_holes(closed)
-    section, thickened = thicken_one_sided_walls(section, rh, n2, thickness, pixel, half, h0)
-    if thickened:
-        notes.append(
-            f"gave {thickened} samples of a wall seen from one side only the wall thickness"
-        )
-
-    # The mirror image only served to close the section across the axis.
-    right, gaps, dropped = bridge_parts(section[:, half:], thickness / pixel)
-    guessed = []
-    for gap, how, span in gaps:
-        wall = ("a smooth wall of interpolated thickness" if how == "smooth"
-                else "a straight wall")
-        notes.append(
-            f"bridged a gap of {gap * pixel:.4g} between section parts with {wall} "
-            "(no angle shows it)"
-        )
-        if gap * pixel > MAX_BRIDGE * diag and span is not None:
-            guessed.append([h0 + span[0] * pixel, h0 + (span[1] + 1) * pixel])
-            notes.append(
-                f"the gap of {gap * pixel:.4g} is too long to interpolate with confidence "
-                f"(over {MAX_BRIDGE:.0%} of the diagonal): heights "
-                f"{guessed[-1][0]:.4g} to {guessed[-1][1]:.4g} are a guess"
-            )
-    if dropped:
-        notes.append(f"dropped {dropped} small separate section parts")
-
-    right, extended = extend_base_to_axis(
-        right, AXIS_GAP * r.max() / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel
-    )
-    if extended:
-        notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
-    low_rows = np.flatnonzero(right.any(axis=1))
-    bottom, top = low_rows.min(), low_rows.max()
-    mid = (bottom + top) / 2.0
-    reaches_axis = np.flatnonzero(right[:, 0])
-    has_base = bool(np.any(reaches_axis < mid))
-    if complete_base and not has_base:
-        base_rows = max(2, round(thickness / pixel))
-        band = right[bottom : bottom + base_rows, :]
-        outer = int(np.flatnonzero(band.any(axis=0)).max())
-        right = right.copy()
-        right[bottom : bottom + base_rows, : outer + 1] = True
-        right = ndimage.binary_fill_holes(right)
-        reaches_axis = np.flatnonzero(right[:, 0])
-        has_base = True
-        notes.append("added a flat base: the support does not reach the base")
-    has_rim = not bool(np.any(reaches_axis > mid))
-
-    right = ndimage.binary_fill_holes(remove_diagonal_contacts(right))
-    corners = trace_boundary(right)
-    X = np.stack([corners[:, 0] * pixel, h0 + corners[:, 1] * pixel], axis=1)
-    on_axis = corners[:, 0] == 0
-
-    # Smooth away the staircase (closed loop), keeping axis vertices on the axis.
-    X = ndimage.gaussian_filter1d(X, sigma=1.5, axis=0, mode="wrap")
-    X[on_axis, 0] = 0.0
-    X[:, 0] = np.maximum(X[:, 0], 0.0)
-    tree = cKDTree(rh)
-    X = fit_to_samples(X, ~on_axis, tree, rh, radius=3.0 * pixel)
-    X[:, 0] = np.maximum(X[:, 0], 0.0)
-
-    run_ends = on_axis & ~(np.roll(on_axis, 1) & np.roll(on_axis, -1))
-    kept = douglas_peucker_closed(X, 0.2 * pixel, run_ends)
-    X, on_axis = X[kept], on_axis[kept]
-    X, on_axis = subdivide_closed(X, on_axis, spacing)
-    X[on_axis, 0] = 0.0
-    polygon = X
-    if not np.isfinite(polygon).all() or len(polygon) < 3:
-        raise ValueError("the extracted profile is degenerate")
+    Vc, Fc, diag, spacing = _support_faces(V, F, support_mask, validated)
+    rh, n2, thickness, pixel, coverage = _half_plane_samples(Vc, Fc, axis, n_samples, diag,
+                                                             rng, notes)
+    right, grid = _closed_section(rh, n2, thickness, pixel, notes)
+    right, guessed = _join_parts(right, grid, thickness, diag, notes)
+    right, grid, has_base, has_rim = _base_and_rim(right, grid, rh[:, 0].max(), thickness,
+                                                   complete_base, notes)
+    polygon = _trace_polygon(right, grid, rh, spacing)
     return Profile(
         polygon=polygon,
         height_range=np.array([polygon[:, 1].min(), polygon[:, 1].max()]),

@@ -6,9 +6,11 @@ Per height band the evidence differs. Where the support exists at a height
 damage runs all the way round (a neck or a base lost all round), no copy
 exists; there the profile (`core.profile`), completed across the gap or
 extrapolated to close a lost base, is revolved and the part of it that
-neither the original nor the copies cover becomes the fill. Both fills are
-then checked against the input (`check_fill`) so that the repair never adds
-what contradicts it.
+neither the original nor the copies cover becomes the fill. That holds at
+every height: where the copies leave a hole (too few of them reach it, or
+the check dropped them), the profile fills it as revolve mode would. Both
+fills are checked against the input (`check_fill`) so that the repair never
+adds what contradicts it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import igl
 import numpy as np
 
 from .axis import Axis
-from .fill_check import HeightEvidence, check_fill, describe_failures, drop_small_parts
+from .fill_check import check_fill, describe_failures, drop_small_parts
 from .meshutil import bounding_box_diagonal, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
@@ -150,19 +152,18 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         sqr, _, _ = igl.point_mesh_squared_distance(centroids, covered_V, covered_F)
         uncovered = sqr > (settings.fill_tolerance * diag) ** 2
         PV, PF, _ = submesh(SV, SF, uncovered)
-        evidence = HeightEvidence(OV[on_clean], axis, 2.0 * edge, profile)
-        keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
-                                  evidence=evidence, unseen_only=True)
+        keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge)
         PV, PF = drop_small_parts(PV, PF, keep)
         note = describe_failures(counts, "profile")
         if note:
             notes.append(note)
         if len(PF):
-            notes.append(f"the profile fills {len(PF)} triangles where no angle shows the "
-                         "surface")
+            notes.append(f"the profile fills {len(PF)} triangles where neither the input nor "
+                         "a rotated copy shows the surface")
         if not profile.has_base:
             notes.append("nothing below the lowest break shows the base: none is invented "
-                         "(complete_base=True closes it under the lowest surviving wall)")
+                         "(complete_base=True infers one by continuing the wall down its "
+                         "own curve)")
         notes += [n for n in profile.notes if n not in notes]
     timings["check"] = time.perf_counter() - t
 

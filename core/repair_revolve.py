@@ -14,9 +14,7 @@ import igl
 import numpy as np
 
 from .axis import Axis, frame_from_axis
-
-# is_watertight is imported from here by modules not yet switched to core.meshutil.
-from .meshutil import is_watertight, signed_volume, submesh, support_on_clean  # noqa: F401
+from .meshutil import signed_volume, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report
 from .repair_settings import RevolveSettings, resolve_settings

@@ -77,8 +77,8 @@ class RevolveSettings:
         Faces of the solid farther than this fraction of the diagonal from
         the input form the fill.
     complete_base : bool
-        Add a flat base if the support does not reach the base (see
-        `core.profile.extract_profile`).
+        Infer a base lost all round by continuing the lowest wall down its
+        own curve (see `core.profile.extract_profile`).
     """
 
     mode: ClassVar[str] = "revolve"
@@ -103,10 +103,13 @@ class AutoSettings:
     blend : bool
         Blend the copies by non-rigid ICP (False: rigid copies).
     complete_base : bool
-        Close a base lost all round, with nothing below the break to show
-        where it was, by a floor of the wall's own thickness under the
-        lowest surviving wall (see `core.profile`). Off by default: that
-        height is a guess. A foot sherd below the break is always joined.
+        Infer a base lost all round, with nothing below the break to show
+        where it was: the lowest wall is continued down its own curve (at
+        most `core.profile.BASE_DEPTH` of the surviving height, never past
+        where it would meet the axis) and closed by a floor of the wall's
+        thickness (see `core.profile.extrapolate_base`). Off by default: that
+        height is a guess, and a guess too low or too high scores below the
+        input. A foot sherd below the break is always joined.
     segments : int or None
         Angular resolution of the revolved profile.
     fill_tolerance : float

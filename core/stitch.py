@@ -27,10 +27,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .completion import occupancy
+from .meshutil import is_watertight, occupancy, signed_volume
 from .piece import missing_piece
 from .progress import report, sub_progress
-from .repair_revolve import is_watertight, signed_volume
 from .validate import degenerate_faces
 
 MAX_VOXELS = 3_000_000

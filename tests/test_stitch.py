@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from core.completion import CompletionReference
+from core.meshutil import signed_volume
 from core.repair import repair
-from core.repair_revolve import signed_volume
 from core.stitch import (
     _from_manifold,
     _manifold,

@@ -952,7 +952,7 @@ def test_repair(session):
     import igl
     import numpy as np
 
-    from core.repair_revolve import is_watertight
+    from core.meshutil import is_watertight
     from devtools import synthetic
 
     bpy = session.bpy
