@@ -481,8 +481,9 @@ class AXISYM_OT_update_support(SupportBand, WorkerOperator, bpy.types.Operator):
                                            f"confidence {confidence:.2f}")]
 
         params = {"axis_direction": direction.tolist(), "axis_point": point.tolist(),
-                  "lam": self.support_lambda, "measure": helpers.SUPPORT_MEASURE,
-                  "threshold": helpers.SUPPORT_THRESHOLD}
+                  "support_lambda": self.support_lambda,
+                  "support_measure": helpers.SUPPORT_MEASURE,
+                  "support_threshold": helpers.SUPPORT_THRESHOLD}
         return Run("Support", "support", arrays, params, apply, "nothing was changed")
 
 

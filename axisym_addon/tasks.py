@@ -58,7 +58,7 @@ def detect(arrays, params, progress=None):
     """
     import time
 
-    from ..core.detect import detect_axis
+    from ..core.detect import detect_axis, support_options
     from ..core.progress import sub_progress
     from ..core.support import symmetric_support
 
@@ -87,9 +87,7 @@ def detect(arrays, params, progress=None):
                 try:
                     values = symmetric_support(
                         world(arrays, f"Vown{i}"), result.axis, F=own_F if len(own_F) else None,
-                        lam=result.parameters["support_lambda"],
-                        measure=result.parameters["support_measure"],
-                        threshold=result.support_threshold).values
+                        **support_options(result.parameters)).values
                 except ValueError as err:
                     values = None
                     entry["note"] = f"no support stored ({err})"
@@ -103,7 +101,8 @@ def detect(arrays, params, progress=None):
 def support(arrays, params, progress=None):
     """Support and confidence of the axis in `params` on the mesh `V` (n, 3), `F` (m, 3).
 
-    `params`: `axis_direction`, `axis_point`, `lam`, `measure`, `threshold`.
+    `params`: `axis_direction`, `axis_point`, `support_lambda`, `support_measure`,
+    `support_threshold` (the detection parameters' names).
 
     Returns
     -------
@@ -113,20 +112,20 @@ def support(arrays, params, progress=None):
     arrays : dict
         `support` (n,) float.
     """
-    from ..core.detect import AxisDetector
+    from ..core.detect import AxisDetector, support_options
     from ..core.progress import report
     from ..core.support import symmetric_support
 
     axis = _axis(params)
+    options = support_options(params)
     V, F = world(arrays, "V"), arrays["F"]
     report(progress, 0.0, "measuring the support")
-    result = symmetric_support(V, axis, F=F if len(F) else None, lam=params["lam"],
-                               measure=params["measure"], threshold=params["threshold"])
+    result = symmetric_support(V, axis, F=F if len(F) else None, **options)
     confidence = None
     if len(F):
         report(progress, 0.6, "measuring the confidence")
-        confidence = AxisDetector(V, F).confidence(axis, lam=params["lam"],
-                                                   measure=params["measure"])
+        confidence = AxisDetector(V, F).confidence(axis, lam=options["lam"],
+                                                   measure=options["measure"])
     report(progress, 1.0, "support done")
     meta = {"threshold": float(result.threshold), "share": float(np.mean(result.mask)),
             "confidence": confidence}

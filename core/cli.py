@@ -205,6 +205,7 @@ def _axis_from_json(path):
     when present, have their documented types and ranges.
     """
     from .axis import Axis
+    from .detect import support_options
 
     where = f"--axis-json {path.name}"
     if path.suffix.lower() != ".json":
@@ -252,7 +253,8 @@ def _axis_from_json(path):
         raise BadInput(f"{where}: support_measure must be 'coverage' or 'count'")
     if not _real_number(threshold) or not 0 <= threshold <= 1:
         raise BadInput(f"{where}: support_threshold must be a number in [0, 1]")
-    support = {"lam": float(lam), "measure": measure, "threshold": float(threshold)}
+    support = support_options({"support_lambda": lam, "support_measure": measure,
+                               "support_threshold": threshold})
     return Axis(direction, point), None, support
 
 

@@ -30,8 +30,9 @@ method adds, each measured against the paper path in
 
 from __future__ import annotations
 
+import copy
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -57,46 +58,110 @@ from .refine_axis import (
 from .support import SymmetricSupport
 from .validate import CleanMesh, mesh_scale, validate_mesh, validate_points
 
-PAPER_PARAMETERS = {
-    "descriptor": PAPER_DESCRIPTOR,
-    "samples": 500,
-    "k": 200,
-    "hypotheses": 500,
-    "ransac_threshold": 0.005,
-    "ransac_preselect": None,
-    "orientation_alpha": 0.005,
-    "orientation_beta": 0.01,
-    "orientation_min_size": 10,
-    "axial_alpha": 0.2,
-    "axial_beta": 0.4,
-    "axial_min_size": 5,
-    "support_lambda": 0.01,
-    "support_measure": "count",
-    "support_threshold": 0.5,
-    "refine_circles": False,
-    "refine_axis": False,
-    "normal_line_candidate": False,
-    "min_confidence": 0.0,
-    "descriptor_options": {"eigenpairs": 300, "proxy_vertices": None},
-    "coarse_vertices": None,
-}
 
-DEFAULT_PARAMETERS = {
-    **PAPER_PARAMETERS,
-    "descriptor": DEFAULT_DESCRIPTOR,
-    "axial_alpha": 0.02,
-    "axial_beta": 0.04,
-    "support_measure": "coverage",
-    "ransac_preselect": 48,
-    "refine_circles": True,
-    "refine_axis": True,
-    "normal_line_candidate": True,
-    "min_confidence": 0.5,
-    "descriptor_options": {},
-    "coarse_vertices": 50_000,
-}
+@dataclass(frozen=True)
+class DetectionSettings:
+    """The tuning parameters of one detection; the field defaults are the paper's.
 
-METHODS = {"default": DEFAULT_PARAMETERS, "paper": PAPER_PARAMETERS}
+    Lengths are fractions of the bounding-box diagonal. The names are those of
+    the command line's flags, the detect JSON's ``parameters`` and the
+    add-on's settings.
+
+    Attributes
+    ----------
+    descriptor : str
+        Surface function (`core.descriptors`).
+    samples, k, hypotheses : int
+        Farthest point samples, their neighbours in descriptor space, RANSAC
+        hypotheses per sample.
+    ransac_threshold : float
+        RANSAC inlier distance.
+    ransac_preselect : int or None
+        Score each hypothesis on this many points first, the best on all
+        (None: all of them, as the paper).
+    orientation_alpha, orientation_beta : float
+    orientation_min_size : int
+        Medoid clustering of the circles' normals.
+    axial_alpha, axial_beta : float
+    axial_min_size : int
+        Medoid clustering of the circles' centres along the axis.
+    support_lambda : float
+        The support band's width (the paper's lambda).
+    support_measure : {"count", "coverage"}
+    support_threshold : float
+        See `core.support.SymmetricSupport`.
+    refine_circles, refine_axis, normal_line_candidate : bool
+        The default method's additions (see the module docstring).
+    min_confidence : float
+        Below this confidence no axis is returned.
+    descriptor_options : dict
+        Passed to `core.descriptors.compute_descriptor`.
+    coarse_vertices : int or None
+        Search on a copy of about this many vertices (None: the full mesh).
+    """
+
+    descriptor: str = PAPER_DESCRIPTOR
+    samples: int = 500
+    k: int = 200
+    hypotheses: int = 500
+    ransac_threshold: float = 0.005
+    ransac_preselect: int | None = None
+    orientation_alpha: float = 0.005
+    orientation_beta: float = 0.01
+    orientation_min_size: int = 10
+    axial_alpha: float = 0.2
+    axial_beta: float = 0.4
+    axial_min_size: int = 5
+    support_lambda: float = 0.01
+    support_measure: str = "count"
+    support_threshold: float = 0.5
+    refine_circles: bool = False
+    refine_axis: bool = False
+    normal_line_candidate: bool = False
+    min_confidence: float = 0.0
+    descriptor_options: dict = field(
+        default_factory=lambda: {"eigenpairs": 300, "proxy_vertices": None})
+    coarse_vertices: int | None = None
+
+    def __post_init__(self):
+        if self.samples < 10 or self.k < 3 or self.hypotheses < 1:
+            raise ValueError("samples must be >= 10, k >= 3 and hypotheses >= 1")
+
+    def as_dict(self):
+        """The settings by name (a copy), as the detect JSON records them."""
+        return {f.name: copy.deepcopy(getattr(self, f.name)) for f in fields(self)}
+
+    def support_options(self):
+        """Keyword arguments of `core.support.SymmetricSupport` for these settings."""
+        return support_options(self.as_dict())
+
+
+def support_options(parameters):
+    """`SymmetricSupport` keywords from detection parameters by name (e.g. a detect JSON's)."""
+    return {"lam": float(parameters["support_lambda"]),
+            "measure": parameters["support_measure"],
+            "threshold": float(parameters["support_threshold"])}
+
+
+PAPER_SETTINGS = DetectionSettings()
+DEFAULT_SETTINGS = replace(
+    PAPER_SETTINGS,
+    descriptor=DEFAULT_DESCRIPTOR,
+    axial_alpha=0.02,
+    axial_beta=0.04,
+    support_measure="coverage",
+    ransac_preselect=48,
+    refine_circles=True,
+    refine_axis=True,
+    normal_line_candidate=True,
+    min_confidence=0.5,
+    descriptor_options={},
+    coarse_vertices=50_000,
+)
+METHODS = {"default": DEFAULT_SETTINGS, "paper": PAPER_SETTINGS}
+# The same by name, for callers that read or copy parameters as a mapping.
+PAPER_PARAMETERS = PAPER_SETTINGS.as_dict()
+DEFAULT_PARAMETERS = DEFAULT_SETTINGS.as_dict()
 
 # Below this median distance of the normal lines from one common point (a
 # fraction of the diagonal) the surface is a sphere and its axis arbitrary.
@@ -212,20 +277,27 @@ class DetectionResult:
         }
 
 
-def resolve_parameters(method="default", **overrides):
-    """The parameter set of a method, with overrides; unknown names raise ValueError."""
+def resolve_settings(method="default", **overrides):
+    """The `DetectionSettings` of a method with overrides (None keeps the method's value).
+
+    Raises
+    ------
+    ValueError
+        An unknown method or parameter name, or values out of range.
+    """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (use one of {', '.join(METHODS)})")
-    params = {**METHODS[method], "descriptor_options": dict(METHODS[method]["descriptor_options"])}
-    for name, value in overrides.items():
-        if value is None:
-            continue
-        if name not in params:
-            raise ValueError(f"unknown parameter {name!r}")
-        params[name] = value
-    if params["samples"] < 10 or params["k"] < 3 or params["hypotheses"] < 1:
-        raise ValueError("samples must be >= 10, k >= 3 and hypotheses >= 1")
-    return params
+    given = {name: value for name, value in overrides.items() if value is not None}
+    names = {f.name for f in fields(DetectionSettings)}
+    unknown = [name for name in given if name not in names]
+    if unknown:
+        raise ValueError(f"unknown parameter {unknown[0]!r}")
+    return replace(METHODS[method], **given)
+
+
+def resolve_parameters(method="default", **overrides):
+    """`resolve_settings` as a mapping by name."""
+    return resolve_settings(method, **overrides).as_dict()
 
 
 class _Surface:
@@ -336,42 +408,41 @@ class AxisDetector:
 
     def detect(self, *, method="default", rng=None, progress=None, **overrides):
         """Find the axis; see `detect_axis` for the parameters."""
-        params = resolve_parameters(method, **overrides)
+        settings = resolve_settings(method, **overrides)
         seed = rng if isinstance(rng, (int, np.integer)) else None
         rng = np.random.default_rng(rng)
         watch = _Stopwatch({"validate": self.validate_seconds})
         full = self.full
-        work = self.search_surface(params["coarse_vertices"])
+        work = self.search_surface(settings.coarse_vertices)
         if work is not full:
             watch.lap("proxy")
-        group = self._circle_group(work, params, rng, progress, watch)
+        group = self._circle_group(work, settings, rng, progress, watch)
 
-        parameters = {"method": method, "seed": seed, **params}
+        parameters = {"method": method, "seed": seed, **settings.as_dict()}
         result = dict(parameters=parameters, timings=watch.timings, notes=list(self.mesh.notes))
         if work is not full:
             result["notes"].append(f"searched on a {len(work.V)}-vertex copy of the "
                                    f"{len(full.V)}-vertex mesh, refined on the full mesh")
-        support_args = dict(lam=params["support_lambda"], measure=params["support_measure"],
-                            threshold=params["support_threshold"])
+        support_args = settings.support_options()
         areas = work.support_helper(**support_args).weights
-        candidates = self._candidates(work, group, areas, params, rng, watch)
+        candidates = self._candidates(work, group, areas, settings, rng, watch)
         if not candidates:
             return self._no_axis(
                 "no consistent group of circles: the surface shows no axial symmetry", **result)
 
-        source, axis, fit = self._best_candidate(work, candidates, areas, params, support_args,
+        source, axis, fit = self._best_candidate(work, candidates, areas, settings, support_args,
                                                  rng, progress, watch)
         _, sphere_spread = sphere_likeness(work.V, work.normals, areas, scale=work.diag)
-        axis, fit, piece_reason, spread = self._finish(work, axis, fit, params, support_args,
+        axis, fit, piece_reason, spread = self._finish(work, axis, fit, settings, support_args,
                                                        rng, watch)
         confidence = confidence_from_consistency(fit.consistency)
         if spread is not None:
             confidence = min(confidence, confidence_from_spread(spread))
         watch.lap("confidence")
         confidence, reason = self._doubt(axis, fit, confidence, piece_reason, sphere_spread,
-                                         params["min_confidence"])
+                                         settings.min_confidence)
         if reason is not None:
-            if params["min_confidence"] > 0:
+            if settings.min_confidence > 0:
                 return self._no_axis(reason, confidence=confidence, **result)
             result["notes"].append(f"warning: {reason}")
 
@@ -389,7 +460,7 @@ class AxisDetector:
                 "angle_deg": spread.angle_sd,
                 "offset": float(self.frame.length_from_unit(spread.offset_sd * full.diag))})
 
-    def _circle_group(self, work, params, rng, progress, watch):
+    def _circle_group(self, work, settings, rng, progress, watch):
         """The paper's search on `work`: descriptor, samples, neighbours, circles, clustering.
 
         Returns
@@ -399,38 +470,38 @@ class AxisDetector:
         """
         V, diag = work.V, work.diag
         report(progress, 0.0, "computing the surface function")
-        f = self.descriptor(work, params["descriptor"], rng, sub_progress(progress, 0.0, 0.45),
-                            **params["descriptor_options"])
-        check_finite(f"{params['descriptor']} descriptor", descriptor=f)
+        f = self.descriptor(work, settings.descriptor, rng, sub_progress(progress, 0.0, 0.45),
+                            **settings.descriptor_options)
+        check_finite(f"{settings.descriptor} descriptor", descriptor=f)
         watch.lap("descriptor")
 
         report(progress, 0.45, "sampling")
-        samples = farthest_point_sampling(V, params["samples"], rng=rng)
+        samples = farthest_point_sampling(V, settings.samples, rng=rng)
         watch.lap("sampling")
-        k = min(params["k"], len(V))
+        k = min(settings.k, len(V))
         _, neighbours = cKDTree(f).query(f[samples], k=k)
         watch.lap("neighbours")
 
         circles = ransac_circles(
-            V, neighbours, params["ransac_threshold"] * diag,
-            hypotheses=params["hypotheses"], max_radius=diag,
-            refine=params["refine_circles"], preselect=params["ransac_preselect"], rng=rng,
+            V, neighbours, settings.ransac_threshold * diag,
+            hypotheses=settings.hypotheses, max_radius=diag,
+            refine=settings.refine_circles, preselect=settings.ransac_preselect, rng=rng,
             progress=sub_progress(progress, 0.5, 0.85))
         check_finite("circles", centres=circles.centers[circles.valid],
                      normals=circles.normals[circles.valid], radii=circles.radii[circles.valid])
         watch.lap("circles")
 
         report(progress, 0.85, "clustering circles")
-        group = cluster_circles(circles, params, diag)
+        group = cluster_circles(circles, settings, diag)
         watch.lap("clustering")
         return group
 
-    def _candidates(self, work, group, areas, params, rng, watch):
+    def _candidates(self, work, group, areas, settings, rng, watch):
         """Candidate axes on `work` by source ("circles", "normal lines"): a dict, maybe empty."""
         candidates = {}
         if group is not None:
             candidates["circles"] = axis_from_circles(group).anchored(work.bbox_centre)
-        if params["normal_line_candidate"]:
+        if settings.normal_line_candidate:
             try:
                 fitted = fit_normal_lines(work.V, work.normals, areas, rng=rng).axis
                 candidates["normal lines"] = fitted.anchored(work.bbox_centre)
@@ -441,7 +512,7 @@ class AxisDetector:
             watch.lap("normal lines")
         return candidates
 
-    def _best_candidate(self, work, candidates, areas, params, support_args, rng, progress,
+    def _best_candidate(self, work, candidates, areas, settings, support_args, rng, progress,
                         watch):
         """(source, axis, fit) of the candidate most consistent with `work`, each refined.
 
@@ -457,7 +528,7 @@ class AxisDetector:
                    for done in refined):
                 continue
             fit = axis_fit(work.V, work.normals, areas, axis, scale=work.diag)
-            if params["refine_axis"]:
+            if settings.refine_axis:
                 report(progress, 0.9, "refining the axis")
                 axis, fit = self._refine(work, axis, fit, support_args, rng)
                 watch.lap("refinement")
@@ -466,7 +537,7 @@ class AxisDetector:
                 best = (source, axis, fit)
         return best
 
-    def _finish(self, work, axis, fit, params, support_args, rng, watch):
+    def _finish(self, work, axis, fit, settings, support_args, rng, watch):
         """The winner finished on the full mesh, then refined on its piece.
 
         Returns
@@ -482,11 +553,11 @@ class AxisDetector:
         if work is not full:
             full_areas = full.support_helper(**support_args).weights
             fit = axis_fit(full.V, full.normals, full_areas, axis, scale=full.diag)
-            if params["refine_axis"]:
+            if settings.refine_axis:
                 axis, fit = self._refine(full, axis, fit, support_args, rng, rounds=2)
             watch.lap("refinement")
         piece_reason = spread = None
-        if params["refine_axis"]:
+        if settings.refine_axis:
             axis, fit, piece_reason, spread = self._refine_piece(axis, fit, support_args, rng)
             watch.lap("refinement")
         return axis, fit, piece_reason, spread
@@ -671,22 +742,22 @@ def confidence_from_spread(spread):
     return float(np.clip(1.0 - 0.5 * worst, 0.0, 1.0))
 
 
-def cluster_circles(circles: Circles, params, diag):
+def cluster_circles(circles: Circles, settings, diag):
     """The paper's two-stage clustering; returns the winning group of circles or None."""
     good = circles.subset(circles.valid)
-    if len(good.radii) <= params["orientation_min_size"]:
+    if len(good.radii) <= settings.orientation_min_size:
         return None
     N = good.normals
     d_angle = 1 - np.abs(N @ N.T)
-    labels, _ = medoid_clustering(d_angle, params["orientation_alpha"],
-                                  params["orientation_beta"], params["orientation_min_size"])
+    labels, _ = medoid_clustering(d_angle, settings.orientation_alpha,
+                                  settings.orientation_beta, settings.orientation_min_size)
     best = None
     for c in range(labels.max() + 1):
         members = np.flatnonzero(labels == c)
         sub = good.subset(members)
         d_axial = axial_distance(sub.centers, sub.normals) / diag
-        sub_labels, _ = medoid_clustering(d_axial, params["axial_alpha"], params["axial_beta"],
-                                          params["axial_min_size"])
+        sub_labels, _ = medoid_clustering(d_axial, settings.axial_alpha, settings.axial_beta,
+                                          settings.axial_min_size)
         if sub_labels.max() < 0:
             continue
         winner = sub.subset(sub_labels == 0)

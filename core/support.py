@@ -24,13 +24,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import igl
 import numpy as np
 import scipy.ndimage as ndi
 
 from .axis import Axis, frame_from_axis
 from .frame import UnitFrame
-from .meshutil import weighted_percentile
+from .meshutil import vertex_areas, weighted_percentile
 from .validate import mesh_scale, validate_points
 
 ANGULAR_BINS = 72
@@ -107,8 +106,7 @@ class SymmetricSupport:
             self.samples = self.V
             self.edge = self.lam
         else:
-            area = 0.5 * igl.doublearea(self.V, self.F)
-            self.weights = np.bincount(self.F.ravel(), np.repeat(area / 3, 3), minlength=n)
+            self.weights = vertex_areas(self.V, self.F)
             self.samples = self.V
             if n <= FACE_SAMPLES_BELOW:
                 # Face centres fill the angular gaps between vertices of coarse meshes.

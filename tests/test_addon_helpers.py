@@ -133,7 +133,8 @@ def test_copied_defaults_are_cores():
 def test_redo_panel_parameters_are_cores():
     from core.detect import METHODS, resolve_parameters
 
-    for method, params in METHODS.items():
+    for method, preset in METHODS.items():
+        params = preset.as_dict()
         assert set(helpers.DETECT_PARAMETERS) <= set(params)
         settings = operator_settings(method=method.upper(),
                                      **{n: params[n] for n in helpers.DETECT_PARAMETERS})

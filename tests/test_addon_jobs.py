@@ -55,8 +55,9 @@ def test_cancel_stops_the_worker_at_once(pot):
 
 def test_refused_input_is_cores_message(pot):
     job = jobs.ProcessJob("support", {"V": pot.V, "F": pot.F},
-                          {"axis_direction": [0, 0, 0], "axis_point": [0, 0, 0], "lam": 0.01,
-                           "measure": "coverage", "threshold": 0.5}).start()
+                          {"axis_direction": [0, 0, 0], "axis_point": [0, 0, 0],
+                           "support_lambda": 0.01, "support_measure": "coverage",
+                           "support_threshold": 0.5}).start()
     assert job.wait(60)
     with pytest.raises(ValueError, match="non-zero direction"):
         job.outcome()

@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -8,10 +9,14 @@ from helpers import blob_mesh, box_mesh, broken_pot, diagonal, sphere_mesh
 from core.axis import Axis
 from core.detect import (
     DEFAULT_PARAMETERS,
+    DEFAULT_SETTINGS,
     PAPER_PARAMETERS,
+    PAPER_SETTINGS,
+    DetectionSettings,
     angular_extent,
     detect_axis,
     resolve_parameters,
+    resolve_settings,
 )
 from core.progress import Cancelled
 
@@ -91,6 +96,20 @@ def test_json_document_is_the_contract(half_pot):
     assert doc["mesh"] == {"vertices": len(half_pot.V), "faces": len(half_pot.F)}
     assert set(doc["support"]) == {"fraction", "threshold"}
     assert doc["uncertainty"] is None  # only pieces under half a turn get one
+
+
+def test_settings_are_typed_frozen_and_named_as_the_json():
+    settings = resolve_settings("paper", k=50)
+    assert isinstance(settings, DetectionSettings) and settings.k == 50
+    assert settings.axial_alpha == PAPER_SETTINGS.axial_alpha
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        settings.k = 3
+    as_dict = settings.as_dict()
+    as_dict["descriptor_options"]["eigenpairs"] = 1  # a copy: the settings keep theirs
+    assert settings.descriptor_options["eigenpairs"] == 300
+    assert DEFAULT_SETTINGS.support_options() == {"lam": 0.01, "measure": "coverage",
+                                                  "threshold": 0.5}
+    assert resolve_settings(k=None) == DEFAULT_SETTINGS  # None keeps the method's value
 
 
 def test_parameters():
