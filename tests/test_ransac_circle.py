@@ -74,18 +74,7 @@ def test_preselection_finds_circles_with_as_many_votes():
 
 
 def test_ransac_recovers_arcs_among_outliers():
-    rng = np.random.default_rng(0)
-    sets, truth = [], []
-    for _ in range(40):
-        normal = rng.normal(size=3)
-        center = rng.normal(size=3)
-        P = arc_points(rng, center, normal, rng.uniform(0.3, 1), 200, span=np.pi / 2, noise=0.002)
-        outliers = rng.random(200) < 0.4
-        P[outliers] = center + rng.normal(size=(outliers.sum(), 3))
-        sets.append(P)
-        truth.append((center, normal / np.linalg.norm(normal)))
-    X = np.concatenate(sets)
-    Q = np.arange(len(X)).reshape(40, 200)
+    X, Q, truth = _arcs_among_outliers(0)
     plain = ransac_circles(X, Q, 0.01, rng=1)
     refined = ransac_circles(X, Q, 0.01, refine=True, rng=1)
     for circles in (plain, refined):
