@@ -109,12 +109,27 @@ def missing_piece(
     return V, F
 
 
+def piece_voxel(SV, SF):
+    """The default voxel edge of `missing_piece`: a quarter of the solid's thickness.
+
+    Clipped to 1/300-1/100 of the bounding-box diagonal.
+
+    Parameters
+    ----------
+    SV : (n, 3) float
+    SF : (m, 3) int
+
+    Returns
+    -------
+    float
+    """
+    diag = bounding_box_diagonal(SV)
+    return float(np.clip(solid_thickness(SV, SF) / 4.0, diag / 300.0, diag / 100.0))
+
+
 def _piece_sizes(SV, SF, voxel, tolerance, min_volume):
     """The voxel edge, original tolerance and smallest part volume, defaults filled in."""
-    diag = bounding_box_diagonal(SV)
-    if voxel is None:
-        voxel = float(np.clip(solid_thickness(SV, SF) / 4.0, diag / 300.0, diag / 100.0))
-    voxel = float(voxel)
+    voxel = float(piece_voxel(SV, SF) if voxel is None else voxel)
     if not voxel > 0:
         raise ValueError("voxel must be a positive length")
     if tolerance is None:

@@ -28,7 +28,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from .meshutil import is_watertight, occupancy, signed_volume
-from .piece import missing_piece
+from .piece import missing_piece, piece_voxel
 from .progress import report, sub_progress
 from .validate import degenerate_faces
 
@@ -672,7 +672,12 @@ def _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress):
     piece = _EMPTY
     if want_piece:
         report(progress, 0.6, "stitching: the missing piece")
-        piece = missing_piece(SV, SF, V, F, progress=sub_progress(progress, 0.6, 1.0))
+        # The voxel is that of the original with its fill side by side: read on the bridged
+        # mesh, whose bridges the thickness estimate takes for thin walls, it came out about
+        # half as large and the piece cost 8 times as much for the same shape.
+        voxel = piece_voxel(np.vstack([V, fill_V]), np.vstack([F, np.asarray(fill_F) + len(V)]))
+        piece = missing_piece(SV, SF, V, F, voxel=voxel,
+                              progress=sub_progress(progress, 0.6, 1.0))
     return (SV, SF), piece, "bridge", notes
 
 
