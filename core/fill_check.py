@@ -14,7 +14,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
-from .meshutil import submesh
+from .meshutil import occupancy, submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
@@ -193,3 +193,39 @@ def describe_failures(counts, what):
     if not parts:
         return None
     return f"never-worse check dropped {what} triangles: " + ", ".join(parts)
+
+
+def enclosure_lost(original, repaired, joined, *, n_points=40_000, rng=0):
+    """Share of what the original encloses that `joined` loses beyond `repaired`.
+
+    The never-worse test of a stitched mesh: joining the fill to the break must
+    not leave outside what the original and its fill side by side enclose (a
+    bridge that reverses or opens part of the wall does). Occupancy is the
+    generalised winding number (`core.meshutil.occupancy`) at uniform points of
+    the original's bounding box.
+
+    Parameters
+    ----------
+    original, repaired, joined : tuple of (n, 3) float and (m, 3) int
+        The original, the original with its fill, and the stitched mesh.
+    n_points : int
+        Points drawn in the original's bounding box.
+    rng : None, int or numpy.random.Generator
+        Seed for the points.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 0 when the original encloses nothing at the points.
+    """
+    rng = np.random.default_rng(rng)
+    V = np.asarray(original[0], dtype=float)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    P = lo + rng.random((int(n_points), 3)) * (hi - lo)
+    inside = occupancy(*original, P)
+    if not inside.any():
+        return 0.0
+    P = P[inside]
+    lost_joined = np.count_nonzero(~occupancy(*joined, P))
+    lost_repaired = np.count_nonzero(~occupancy(*repaired, P))
+    return max(0, lost_joined - lost_repaired) / len(P)

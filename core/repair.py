@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from .axis import Axis
-from .fill_check import check_fill, describe_failures, drop_small_parts
+from .fill_check import check_fill, describe_failures, drop_small_parts, enclosure_lost
 from .frame import UnitFrame
 from .meshutil import support_on_clean
 from .piece import missing_piece
@@ -40,6 +40,9 @@ from .stitch import is_edge_manifold, stitch_fill
 from .validate import validate_mesh, validate_points
 
 MODES = ("auto", "rotate", "revolve")
+# Share of what the original encloses that a bridged mesh may lose beyond the original
+# with its fill beside it (sampling noise of `enclosure_lost` is well below it).
+STITCH_LOSS_LIMIT = 0.02
 _MODE_FUNCTIONS = {"auto": repair_auto, "rotate": repair_rotate, "revolve": repair_revolve}
 
 
@@ -277,11 +280,23 @@ class Repairer:
         """Original and fill joined into one closed solid (`core.stitch`), in place."""
         t = time.perf_counter()
         voxel = None if made.profile is None else made.profile.wall_thickness / 5.0
-        made.stitched, piece, _, stitch_notes = stitch_fill(
+        made.stitched, piece, route, stitch_notes = stitch_fill(
             self.clean.V, self.clean.F, *made.fill, voxel=voxel, want_piece=want_piece,
             progress=progress)
-        made.notes += stitch_notes
         made.timings["stitch"] = time.perf_counter() - t
+        lost = 0.0
+        if route == "bridge":
+            lost = enclosure_lost((self.clean.V, self.clean.F), made.repaired, made.stitched)
+        if lost > STITCH_LOSS_LIMIT:
+            # Never worse than the input: a bridged mesh that leaves part of the wall
+            # outside is not returned; the fill stays beside the original.
+            made.stitched = None
+            made.notes.append(f"not stitched: bridging would have left {lost:.0%} of what the "
+                              "original encloses outside; the fill is returned beside it")
+            if want_piece:
+                self._piece(made, progress)
+            return
+        made.notes += stitch_notes
         made.piece = piece if want_piece else None
 
     def _piece(self, made, progress):

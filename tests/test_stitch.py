@@ -5,8 +5,10 @@ import igl
 import manifold3d
 import numpy as np
 import pytest
+from helpers import sphere_mesh
 
 from core.completion import CompletionReference
+from core.fill_check import enclosure_lost
 from core.meshutil import signed_volume
 from core.repair import repair
 from core.stitch import (
@@ -179,3 +181,13 @@ def test_a_non_manifold_original_is_stitched_on_voxels_only_when_asked():
     assert route == "voxel" and is_closed_manifold(SF)
     assert is_closed_manifold(piece[1])
     assert any("not edge-manifold" in note for note in notes)
+
+
+def test_enclosure_lost_flags_a_join_that_leaves_the_wall_outside():
+    V, F = sphere_mesh(3)
+    sphere = (V, F)
+    assert enclosure_lost(sphere, sphere, sphere) == 0.0
+    # A join that turns the surface inside out leaves everything it enclosed outside.
+    assert enclosure_lost(sphere, sphere, (V, F[:, ::-1])) > 0.99
+    # Losing what the repaired mesh already lost does not count against the join.
+    assert enclosure_lost(sphere, (V, F[:, ::-1]), (V, F[:, ::-1])) == 0.0
