@@ -202,18 +202,24 @@ def _label(level):
     return level if isinstance(level, str) else f"{level:.0%}"
 
 
-def run(records, names, levels, seed, data=DATA, digits=6, regression=(), progress=print):
+def run(records, names, levels, seed, data=DATA, digits=6, regression=(), progress=print,
+        only=None):
     """Every (scan, level) case under every method; returns one dict per (case, method).
 
     The `regression` scans run once each, as given (their level is None).
+    `only` (file stems) restricts the scans run; each case is seeded by the
+    scan's place in `records`, so a restricted run repeats the full run's cases.
     """
     methods = {m: METHODS[m]() for m in names}
     cases = []
     for si, record in enumerate(records):
+        if only and Path(record["file"]).stem not in only:
+            continue
         scan = load_scan(record, data)
-        for li, level in enumerate(levels):
+        for level in levels:
             if level == "handle quarter" and not record["handle"]:
                 continue
+            li = (LEVELS if level in LEVELS else HARD if level in HARD else levels).index(level)
             rng = np.random.default_rng([seed, si, li])
             try:
                 posed, kept = make_case(scan, level, rng, digits)
@@ -314,7 +320,6 @@ def main(argv=None):
         missing = sorted(set(wanted) - {Path(r["file"]).stem for r in records})
         if missing:
             parser.error(f"no such scans: {', '.join(missing)}")
-        records = [r for r in records if Path(r["file"]).stem in wanted]
     if args.hard:
         levels = HARD
     out = args.out or ROOT / "benchmarks" / "results" / (
@@ -323,11 +328,12 @@ def main(argv=None):
 
     start = time.perf_counter()
     cases = run(records, names, levels, args.seed, args.data, args.digits,
-                () if args.hard else regression)
+                () if args.hard or wanted else regression, only=set(wanted))
     wall = time.perf_counter() - start
     rows = summary(cases, names, levels)
     text = table(rows)
     print(text)
+    records = [r for r in records if not wanted or Path(r["file"]).stem in wanted]
     kinds = sorted({r["kind"] for r in records})
     body = (
         "# Axis accuracy on real scans\n\n"

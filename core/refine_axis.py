@@ -390,20 +390,45 @@ class AxisSpread:
 
 
 JACKKNIFE_BLOCKS = 8
+# Only points whose normal lies within this angle (degrees, twice the loss
+# scale) of their meridian plane about the axis enter the jackknife. A
+# handle root or a break rim inside the support (normals 10-40 deg off the
+# meridian) pulls the soft-L1 fit a little wherever it is; the patch that
+# holds it then moved the axis of a real mug piece by 1.4 deg, as much as the
+# patches that fix the axis.
+JACKKNIFE_BODY_DEG = 6.0
+
+
+def meridian_sine(V, N, axis):
+    """|sin| of the angle between each normal and its meridian plane about `axis`, (n,).
+
+    Points on the axis (no meridian plane) get 0.
+    """
+    t = np.cross(axis.direction, V - axis.point)
+    norm = np.linalg.norm(t, axis=1)
+    t = np.divide(t, norm[:, None], out=np.zeros_like(t), where=norm[:, None] > 0)
+    return np.abs(np.einsum("ij,ij->i", N, t))
 
 
 def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profile=True,
-                   rng=None):
+                   body_deg=JACKKNIFE_BODY_DEG, rng=None):
     """Spread of the axis refinement over a block jackknife of the surface.
 
-    The supported points are split into `blocks` compact patches (nearest of
-    farthest-point seeds); the axis is refined again without each patch in
-    turn, as the detector refines it: the direction and position from the
+    The supported points whose normals the axis explains within `body_deg`
+    are split into `blocks` compact patches (nearest of farthest-point
+    seeds); the axis is refined on all of them and again without each patch
+    in turn, as the detector refines it: the direction and position from the
     normals (`refine_axis`), then, with `profile`, the position from the
     points (`refine_axis_profile`). Leaving out whole patches, not single
     points, keeps the estimate honest where errors are correlated along the
     surface (smoothed normals, a hand-made wobble): the least-squares
     standard errors of a small sherd come out several times too small.
+
+    The patches' deviations are taken from the refinement on all points,
+    and how far that lies from `axis` (the start's own pull) is added once:
+    taken from `axis` instead, a pull common to every replicate entered the
+    sum of squares once per patch (a real mug piece: 0.44 deg of pull read as
+    1.2 deg of spread).
 
     Parameters
     ----------
@@ -411,7 +436,7 @@ def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profi
     N : (n, 3) float
         Unit normals.
     axis : Axis
-        The axis refined on all points (the jackknife's centre).
+        The axis refined on all points.
     weights : (n,) float
         Non-negative weights (support times area).
     scale : float
@@ -419,6 +444,8 @@ def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profi
     blocks : int
     profile : bool
         Refine the position on the points too, as for a piece.
+    body_deg : float
+        Meridian tolerance (degrees) of the points that enter.
     rng : None, int or numpy.random.Generator
 
     Returns
@@ -427,7 +454,8 @@ def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profi
         Infinite spreads when too few points are supported to split.
     """
     rng = np.random.default_rng(rng)
-    w = np.asarray(weights, dtype=float)
+    body = meridian_sine(V, N, axis) < np.sin(np.radians(body_deg))
+    w = np.asarray(weights, dtype=float) * body
     idx = np.flatnonzero(w > 0)
     if len(idx) < 10 * blocks:
         return AxisSpread(np.inf, np.inf)
@@ -435,19 +463,21 @@ def axis_jackknife(V, N, axis, weights, *, scale, blocks=JACKKNIFE_BLOCKS, profi
     d2 = ((V[idx][:, None, :] - V[idx][seeds][None, :, :]) ** 2).sum(axis=2)
     block = np.argmin(d2, axis=1)
     centre = np.average(V[idx], axis=0, weights=w[idx])
+
+    def refined(wb):
+        a = refine_axis(V, N, axis, wb, scale=scale, rng=rng)
+        fit = refine_axis_profile(V, N, a, wb, scale=scale, rng=rng) if profile else None
+        return a if fit is None else fit.axis
+
+    whole = refined(w)
     angles, offsets = np.zeros(blocks), np.zeros(blocks)
     for b in range(blocks):
         wb = w.copy()
         wb[idx[block == b]] = 0.0
-        a = refine_axis(V, N, axis, wb, scale=scale, rng=rng)
-        if profile:
-            fit = refine_axis_profile(V, N, a, wb, scale=scale, rng=rng)
-            if fit is not None:
-                a = fit.axis
-        angles[b] = a.angle_to(axis)
-        offsets[b] = a.offset_to(axis, centre) / scale
-    # Deviations from the full estimate rather than from the jackknife mean: a
-    # little more conservative, and a systematic pull counts as uncertainty.
+        a = refined(wb)
+        angles[b] = a.angle_to(whole)
+        offsets[b] = a.offset_to(whole, centre) / scale
     factor = (blocks - 1) / blocks
-    return AxisSpread(float(np.sqrt(factor * np.sum(angles**2))),
-                      float(np.sqrt(factor * np.sum(offsets**2))))
+    pull_angle, pull_offset = whole.angle_to(axis), whole.offset_to(axis, centre) / scale
+    return AxisSpread(float(np.sqrt(factor * np.sum(angles**2) + pull_angle**2)),
+                      float(np.sqrt(factor * np.sum(offsets**2) + pull_offset**2)))
