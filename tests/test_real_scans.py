@@ -16,8 +16,9 @@ import igl
 import numpy as np
 import pytest
 
+from benchmarks.real_scans import load_index, make_case
 from core.axis import Axis
-from core.detect import detect_axis
+from core.detect import MAX_PIECE_ANGLE_SD, MAX_PIECE_SPREAD, detect_axis
 from core.normal_line_fit import normal_line_axis_mesh
 from devtools.synthetic import Pot, break_pot, cut_pot, random_pose
 
@@ -110,6 +111,21 @@ def test_flower_pot_detect_paper(flower_pot):
 def test_whole_mug_with_handle_posed():
     pot = random_pose(scan("mug_classic_blue"), rng=1)
     assert_axis_close(detect_axis(pot.V, pot.F, rng=0).axis, pot.axis, pot.V)
+
+
+def test_quarter_of_a_handled_mug_gets_its_axis():
+    # The benchmark's 25 % cut of the mug (real_scans.py, seed 0), which the
+    # piece jackknife refused at 2.2 deg while the axis was 1.7 deg off: a
+    # handle root inside the support and the start's pull counted per patch.
+    records = load_index(DATA)[0]
+    si = next(i for i, r in enumerate(records) if r["file"] == "mug_classic_blue.ply")
+    posed, kept = make_case(scan("mug_classic_blue"), 0.25, np.random.default_rng([0, si, 2]))
+    assert 0.2 < kept < 0.3
+    result = detect_axis(posed.V, posed.F, rng=np.random.default_rng([0, si, 2, 1]))
+    assert_axis_close(result.axis, posed.axis, posed.V)
+    diag = float(np.linalg.norm(np.ptp(posed.V, axis=0)))
+    assert result.uncertainty["angle_deg"] < MAX_PIECE_ANGLE_SD
+    assert result.uncertainty["offset"] < MAX_PIECE_SPREAD * diag
 
 
 def test_half_urn_posed():

@@ -2,7 +2,13 @@ import numpy as np
 from helpers import blob_mesh, box_mesh, broken_pot, diagonal, sphere_mesh
 
 from core.axis import Axis
-from core.refine_axis import axis_fit, refine_axis, sphere_likeness, vertex_normals
+from core.refine_axis import (
+    axis_fit,
+    axis_jackknife,
+    refine_axis,
+    sphere_likeness,
+    vertex_normals,
+)
 from core.support import symmetric_support
 
 
@@ -48,3 +54,46 @@ def test_sphere_likeness():
     _, spread = sphere_likeness(pot.V, vertex_normals(pot.V, pot.F), _areas(pot.V, pot.F),
                                 scale=diagonal(pot.V))
     assert spread > 0.01
+
+
+def _quarter_of_revolution(n_h=40, n_theta=40):
+    """A quarter turn of a wavy wall about the y axis, (V, F), one sheet."""
+    H, T = np.meshgrid(np.linspace(-0.5, 0.5, n_h), np.linspace(0, np.pi / 2, n_theta),
+                       indexing="ij")
+    R = 0.5 + 0.15 * np.sin(3 * H)
+    V = np.c_[(R * np.cos(T)).ravel(), H.ravel(), (R * np.sin(T)).ravel()]
+    idx = np.arange(n_h * n_theta).reshape(n_h, n_theta)
+    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return V, np.r_[np.c_[a, b, c], np.c_[a, c, d]]
+
+
+def test_jackknife_counts_the_pull_of_its_start_once():
+    # Started 0.5 deg off the axis that the refinement finds, every patch
+    # deviates by about 0.5 deg from the start; counted per patch that read
+    # as 1.3 deg of spread, while the surface fixes the axis to 0.2 deg.
+    V, F = _quarter_of_revolution()
+    N, areas, diag = vertex_normals(V, F), _areas(V, F), diagonal(V)
+    truth = Axis([0, 1, 0], [0, 0, 0])
+    clean = axis_jackknife(V, N, truth, areas, scale=diag, rng=0)
+    assert clean.angle_sd < 0.25 and clean.offset_sd < 0.002
+    start = Axis([np.tan(np.radians(0.5)), 1, 0], [0, 0, 0])
+    spread = axis_jackknife(V, N, start, areas, scale=diag, rng=0)
+    assert 0.45 < spread.angle_sd < 0.8
+
+
+def test_jackknife_leaves_out_normals_off_the_meridian():
+    # A patch of 6 % of the surface whose normals turn 20 deg out of the
+    # meridian plane (the blend at a handle root) decides the spread when it
+    # enters: leaving it out moves the axis by about a degree.
+    V, F = _quarter_of_revolution()
+    N, areas, diag = vertex_normals(V, F), _areas(V, F), diagonal(V)
+    radial = V * [1, 0, 1] / np.linalg.norm(V * [1, 0, 1], axis=1)[:, None]
+    tangent = np.cross([0, 1, 0], radial)
+    patch = (np.abs(V[:, 1] - 0.2) < 0.12) & (np.arctan2(V[:, 2], V[:, 0]) < 0.35)
+    assert 0.04 < areas[patch].sum() / areas.sum() < 0.08
+    turn = np.radians(20)
+    N[patch] = np.cos(turn) * N[patch] + np.sin(turn) * tangent[patch]
+    truth = Axis([0, 1, 0], [0, 0, 0])
+    assert axis_jackknife(V, N, truth, areas, scale=diag, rng=0).angle_sd < 0.25
+    assert axis_jackknife(V, N, truth, areas, scale=diag, rng=0, body_deg=90).angle_sd > 0.6
