@@ -44,6 +44,7 @@ from .fps import farthest_point_sampling
 from .frame import UnitFrame
 from .laplace import decimate
 from .medoid_clustering import medoid_clustering
+from .meshutil import coordinate_range
 from .normal_line_fit import fit_normal_lines
 from .progress import report, sub_progress
 from .ransac_circle import Circles, ransac_circles
@@ -309,6 +310,7 @@ class _Surface:
         self.normals = vertex_normals(V, F)
         check_finite("vertex normals", normals=self.normals)
         self._support = {}
+        self._last_support = None
 
     def support_helper(self, *, lam, measure, threshold):
         key = (lam, measure, threshold)
@@ -318,11 +320,18 @@ class _Surface:
         return self._support[key]
 
     def support(self, axis, *, lam, measure, threshold):
-        return self.support_helper(lam=lam, measure=measure, threshold=threshold)(axis)
+        # The refinement's last support is asked for again (piece check, the
+        # result): on a dense mesh each evaluation is several passes over it.
+        key = (lam, measure, threshold, *axis.direction, *axis.point)
+        if self._last_support is None or self._last_support[0] != key:
+            helper = self.support_helper(lam=lam, measure=measure, threshold=threshold)
+            self._last_support = (key, helper(axis))
+        return self._last_support[1]
 
     @property
     def bbox_centre(self):
-        return 0.5 * (self.V.min(axis=0) + self.V.max(axis=0))
+        lo, hi = coordinate_range(self.V)
+        return 0.5 * (lo + hi)
 
 
 class _Stopwatch:
@@ -711,17 +720,27 @@ def angular_extent(V, axis, mask, F=None, bins=72):
     than a bin, the vertices alone leave an intact wall looking patchy (a
     40-segment vase spanning 0.7 of the turn read 0.40).
     """
-    P = V[mask]
-    if F is not None:
-        inside = np.all(mask[F], axis=1)
-        P = np.concatenate([P, V[F[inside]].mean(axis=1)])
-    if len(P) == 0:
-        return 0.0
     R = frame_from_axis(axis)
-    local = (P - axis.point) @ R.T
-    theta = np.arctan2(local[:, 2], local[:, 0])
-    occupied = np.unique(np.floor((theta + np.pi) / (2 * np.pi) * bins).astype(int) % bins)
-    return len(occupied) / bins
+    x, z = ((V - axis.point) @ R[[0, 2]].T).T
+
+    def sector(x, z):
+        return np.floor((np.arctan2(z, x) + np.pi) / (2 * np.pi) * bins).astype(int) % bins
+
+    at_vertex = sector(x, z)
+    occupied = [at_vertex[mask]]
+    if F is not None:
+        corners = F[mask[F[:, 0]] & mask[F[:, 1]] & mask[F[:, 2]]]
+        # A sector is convex and the centre of a face is the mean of its
+        # corners in the radial plane too, so only faces whose corners lie
+        # in different sectors can add one (a few percent on a dense scan).
+        s = at_vertex[corners]
+        corners = corners[(s[:, 0] != s[:, 1]) | (s[:, 0] != s[:, 2])].T
+        occupied.append(sector((x[corners[0]] + x[corners[1]] + x[corners[2]]) / 3,
+                               (z[corners[0]] + z[corners[1]] + z[corners[2]]) / 3))
+    occupied = np.concatenate(occupied)
+    if len(occupied) == 0:
+        return 0.0
+    return np.count_nonzero(np.bincount(occupied, minlength=bins)) / bins
 
 
 def confidence_from_consistency(consistency):

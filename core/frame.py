@@ -48,8 +48,11 @@ class UnitFrame:
                     and F.max() < len(V)):
                 referenced = np.zeros(len(V), dtype=bool)
                 referenced[F.ravel()] = True
-                used = V[referenced]
-        lo, hi = used.min(axis=0), used.max(axis=0)
+                if not referenced.all():
+                    used = V[referenced]
+        # Column by column: several times faster than reducing across the short rows.
+        lo = np.array([used[:, k].min() for k in range(3)])
+        hi = np.array([used[:, k].max() for k in range(3)])
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             raise ValueError("a frame needs finite coordinates")
         self.centre = 0.5 * (lo + hi)

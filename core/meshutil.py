@@ -29,8 +29,19 @@ def bounding_box_diagonal(V):
     float
         0.0 if all points coincide.
     """
+    lo, hi = coordinate_range(V)
+    return float(np.linalg.norm(hi - lo))
+
+
+def coordinate_range(V):
+    """Lowest and highest coordinates of the points `V` (n, 3): two (3,) float arrays.
+
+    Column by column: on a million points several times faster than
+    ``V.min(axis=0)``, which reduces across the short rows.
+    """
     V = np.asarray(V, dtype=float)
-    return float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    return (np.array([V[:, k].min() for k in range(V.shape[1])]),
+            np.array([V[:, k].max() for k in range(V.shape[1])]))
 
 
 def submesh(V, F, keep=None):
@@ -95,7 +106,12 @@ def face_areas(V, F):
     """
     V = np.asarray(V, dtype=float)
     F = np.asarray(F, dtype=np.int64)
-    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    # Coordinate by coordinate: several times faster than np.cross on (m, 3) rows.
+    X = [V[:, k] for k in range(3)]
+    u = [x[F[:, 1]] - x[F[:, 0]] for x in X]
+    w = [x[F[:, 2]] - x[F[:, 0]] for x in X]
+    return 0.5 * np.sqrt((u[1] * w[2] - u[2] * w[1]) ** 2 + (u[2] * w[0] - u[0] * w[2]) ** 2
+                         + (u[0] * w[1] - u[1] * w[0]) ** 2)
 
 
 def vertex_areas(V, F):

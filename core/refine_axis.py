@@ -14,15 +14,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import igl
 import numpy as np
-import scipy.sparse as sp
 from scipy.optimize import least_squares
 
 from .axis import Axis
 from .fps import farthest_point_sampling
 from .meshutil import frame_from_direction, weighted_median
-from .validate import edge_adjacency
 
 MERIDIAN_TOLERANCE_DEG = 10.0
 NORMAL_SMOOTHING = 2
@@ -46,22 +43,51 @@ def vertex_normals(V, F, smoothing=NORMAL_SMOOTHING):
     V : (n, 3) float
     F : (m, 3) int
     smoothing : int
-        Rounds of averaging with the one-ring neighbours.
+        Rounds of averaging: each vertex' normal becomes the sum over its
+        incident faces of the other corners' normals, plus twice its own.
 
     Returns
     -------
     (n, 3) float
     """
-    N = igl.per_vertex_normals(V, F, igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA)
-    N = np.nan_to_num(np.asarray(N, dtype=float))
+    V = np.asarray(V, dtype=float)
+    F = np.asarray(F, dtype=np.int64)
+    n = len(V)
+    # Column by column, with contiguous copies of the coordinates and the
+    # face corners: no sparse matrix to build and no strided (m, 3) gathers,
+    # which on a million-vertex scan cost more than the arithmetic.
+    corners = [np.ascontiguousarray(F[:, j]) for j in range(3)]
+    X = [np.ascontiguousarray(V[:, k]) for k in range(3)]
+
+    def per_vertex(face_values):
+        return sum(np.bincount(c, weights=face_values, minlength=n) for c in corners)
+
+    u = [x[corners[1]] - x[corners[0]] for x in X]
+    w = [x[corners[2]] - x[corners[0]] for x in X]
+    # The cross product is twice the area times the unit normal, so its sum
+    # per vertex is the area-weighted normal.
+    N = _unit_columns([per_vertex(u[1] * w[2] - u[2] * w[1]), per_vertex(u[2] * w[0] - u[0] * w[2]),
+                       per_vertex(u[0] * w[1] - u[1] * w[0])])
     if smoothing > 0:
-        # Interior edges weigh 2 in `edge_adjacency`, so the vertex itself does too.
-        A = edge_adjacency(F, len(V)) + 2 * sp.eye(len(V), format="csr")
+        # A face adds its three corners to each corner; a vertex in k faces
+        # thus counts itself k times, so k - 2 copies come off to leave
+        # twice its own normal (an interior edge is seen from both of its
+        # faces, so a vertex weighs as one interior edge).
+        surplus = sum(np.bincount(c, minlength=n) for c in corners) - 2.0
         for _ in range(smoothing):
-            N = A @ N
-            norm = np.linalg.norm(N, axis=1, keepdims=True)
-            N = np.divide(N, norm, out=np.zeros_like(N), where=norm > 0)
-    return N
+            N = _unit_columns([per_vertex(x[corners[0]] + x[corners[1]] + x[corners[2]])
+                               - surplus * x for x in N])
+    return np.column_stack(N)
+
+
+def _unit_columns(X):
+    """The rows of a vector field given as three (n,) columns, scaled to unit length.
+
+    Zero rows stay zero. Returns the three scaled columns.
+    """
+    norm = np.sqrt(X[0] * X[0] + X[1] * X[1] + X[2] * X[2])
+    inverse = np.divide(1.0, norm, out=np.zeros_like(norm), where=norm > 0)
+    return [x * inverse for x in X]
 
 
 def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=LOSS_SCALE,
@@ -97,7 +123,9 @@ def refine_axis(V, N, axis, weights, *, scale, max_points=40000, loss_scale=LOSS
     Axis
     """
     rng = np.random.default_rng(rng)
-    w = np.asarray(weights, dtype=float) * (axis.distance_to_points(V) > NEAR_AXIS * scale)
+    t = _tangents(V, axis)
+    radius = np.sqrt(np.einsum("ij,ij->i", t, t))
+    w = np.asarray(weights, dtype=float) * (radius > NEAR_AXIS * scale)
     idx = np.flatnonzero(w > 0)
     if len(idx) < 10:
         return axis
@@ -177,9 +205,7 @@ def axis_fit(V, N, areas, axis, *, scale, tolerance_deg=MERIDIAN_TOLERANCE_DEG):
     AxisFit
     """
     a = axis.direction
-    # a x d as a matrix product (far faster than np.cross on large meshes).
-    skew = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    t = (V - axis.point) @ skew.T
+    t = _tangents(V, axis)
     radius = np.sqrt(np.einsum("ij,ij->i", t, t))
     near_axis = radius < NEAR_AXIS * scale
     t = t / np.where(near_axis, 1.0, radius)[:, None]
@@ -194,6 +220,17 @@ def axis_fit(V, N, areas, axis, *, scale, tolerance_deg=MERIDIAN_TOLERANCE_DEG):
     tol = np.sin(np.radians(tolerance_deg))
     score = np.exp(-((sin_meridian / tol) ** 2))
     return AxisFit(float((w * score).sum() / w.sum()), float(w.sum() / total))
+
+
+def _tangents(V, axis):
+    """a x (p - c) for the points `V` (n, 3): tangent to each point's circle, radius long.
+
+    A matrix product with the cross-product matrix of a: far faster than
+    np.cross, or than subtracting the axial part, on a large mesh.
+    """
+    a = axis.direction
+    skew = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return (V - axis.point) @ skew.T
 
 
 def sphere_likeness(V, N, weights, *, scale):

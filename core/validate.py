@@ -70,8 +70,8 @@ def validate_points(V, name="V"):
         raise ValueError(f"{name} must have shape (n, 3); got {V.shape}")
     if len(V) == 0:
         raise ValueError("the mesh is empty: it has no vertices")
-    bad = ~np.isfinite(V).all(axis=1)
-    if bad.any():
+    if not np.isfinite(V).all():  # one flat pass; the rows only to name the bad ones
+        bad = ~np.isfinite(V).all(axis=1)
         raise ValueError(
             f"{int(bad.sum())} vertices have NaN or infinite coordinates "
             f"(first at index {int(np.flatnonzero(bad)[0])}); fix or delete them first"
@@ -154,7 +154,9 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
     # Merge coincident vertices first: it turns split seams into shared edges
     # and exposes faces that collapse to an edge or a point.
     vertex_map = np.arange(n_input)
-    SV, _, SVJ, SF = igl.remove_duplicate_vertices(V, F, merge_tolerance * diag)
+    SV = V
+    if _may_have_coincident_vertices(V, merge_tolerance * diag):
+        SV, _, SVJ, SF = igl.remove_duplicate_vertices(V, F, merge_tolerance * diag)
     if len(SV) < len(V):
         notes.append(f"merged {len(V) - len(SV)} duplicate vertices")
         V, F = np.asarray(SV, dtype=float), np.asarray(SF, dtype=np.int64)
@@ -196,16 +198,44 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
             f"after cleaning (at least {min_vertices} and {MIN_FACES} are needed)"
         )
 
-    F, flipped = orient_consistently(V, F)
+    # One directed-edge matrix serves the orientation check and the components
+    # (re-orienting faces reverses edges but joins no new vertices).
+    edges = directed_edge_counts(F, len(V))
+    F, flipped = orient_consistently(V, F, edges=edges)
     if flipped:
         notes.append(f"re-oriented {flipped} faces whose orientation disagreed with their "
                      "neighbours")
 
-    n_components = count_components(F, len(V))
+    n_components = _components(edges)
     if n_components > 1:
         notes.append(f"the mesh has {n_components} separate parts; all are analysed together")
     assert len(vertex_map) == n_input
     return CleanMesh(V=V, F=F, vertex_map=vertex_map, n_components=int(n_components), notes=notes)
+
+
+def _may_have_coincident_vertices(V, tolerance):
+    """False when no two rows of `V` (n, 3) round to one point of a grid of spacing `tolerance`.
+
+    That is libigl's test in `remove_duplicate_vertices` (coordinates over
+    `tolerance`, rounded half away from zero), made with one hash per
+    vertex and a sort of n numbers instead of a sort of its rows: equal
+    rows give equal hashes, so distinct hashes prove there is nothing to
+    merge. True (a collision, or coordinates too large to hash) leaves the
+    answer to libigl.
+    """
+    Q = V / tolerance
+    # floor(|q| + 0.5) with q's sign is libigl's ceil(q - 0.5) for q < 0 exactly.
+    rounded = np.abs(Q)
+    rounded += 0.5
+    np.floor(rounded, out=rounded)
+    if not rounded.max() < 2.0**62:
+        return True
+    K = np.copysign(rounded, Q, out=rounded).astype(np.int64).view(np.uint64)
+    # Multipliers: odd 64-bit constants (golden ratio and two primes); the
+    # products wrap around, which a hash may do.
+    key = np.sort(K[:, 0] * np.uint64(0x9E3779B97F4A7C15) + K[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
+                  + K[:, 2] * np.uint64(0x165667B19E3779F9))
+    return bool(np.any(key[1:] == key[:-1]))
 
 
 def degenerate_faces(V, F, *, height=DEGENERATE_HEIGHT):
@@ -224,11 +254,13 @@ def degenerate_faces(V, F, *, height=DEGENERATE_HEIGHT):
     -------
     (m,) bool
     """
-    collapsed = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
-    # Per-coordinate columns: several times faster than (m, 3) rows and np.cross.
-    P = [V[:, k] for k in range(3)]
-    u = [p[F[:, 1]] - p[F[:, 0]] for p in P]
-    v = [p[F[:, 2]] - p[F[:, 0]] for p in P]
+    # Contiguous per-coordinate columns: several times faster than (m, 3)
+    # rows and np.cross.
+    P = [np.ascontiguousarray(V[:, k]) for k in range(3)]
+    C = [np.ascontiguousarray(F[:, j]) for j in range(3)]
+    u = [p[C[1]] - p[C[0]] for p in P]
+    v = [p[C[2]] - p[C[0]] for p in P]
+    collapsed = (C[0] == C[1]) | (C[1] == C[2]) | (C[0] == C[2])
     area2_sq = ((u[1] * v[2] - u[2] * v[1]) ** 2 + (u[2] * v[0] - u[0] * v[2]) ** 2
                 + (u[0] * v[1] - u[1] * v[0]) ** 2)
     uu = u[0] ** 2 + u[1] ** 2 + u[2] ** 2
@@ -239,7 +271,7 @@ def degenerate_faces(V, F, *, height=DEGENERATE_HEIGHT):
     return collapsed | ~(area2_sq > (height * longest2) ** 2)
 
 
-def orient_consistently(V, F):
+def orient_consistently(V, F, *, edges=None):
     """Make neighbouring faces agree in orientation, component by component.
 
     A consistently oriented mesh uses each edge once in each direction.
@@ -254,6 +286,8 @@ def orient_consistently(V, F):
     ----------
     V : (n, 3) float
     F : (m, 3) int
+    edges : (n, n) sparse csr, optional
+        `directed_edge_counts(F, n)`, if already built.
 
     Returns
     -------
@@ -262,7 +296,9 @@ def orient_consistently(V, F):
     flipped : int
         Number of faces whose orientation changed.
     """
-    if not _has_repeated_directed_edge(F):
+    if edges is None:
+        edges = directed_edge_counts(F, int(F.max()) + 1)
+    if not edges.nnz or edges.data.max() <= 1:
         return F, 0
     G, patch = igl.bfs_orient(F)
     G = np.asarray(G, dtype=np.int64)
@@ -291,16 +327,17 @@ def orient_consistently(V, F):
     return (G, flipped) if flipped else (F, 0)
 
 
-def edge_adjacency(F, n):
-    """Vertex adjacency of a triangle mesh, (n, n) sparse csr, symmetric.
+def directed_edge_counts(F, n):
+    """How often each directed edge (i, j) of the faces `F` (m, 3) occurs, (n, n) sparse csr.
 
-    Each face adds 1 to both directions of its three edges, so an edge
-    shared by two faces weighs 2 and a boundary edge 1 (duplicates are left
-    unsummed: building is then a linear pass).
+    A consistently oriented mesh uses each edge at most once per direction,
+    so an entry above 1 is an orientation conflict (or a non-manifold edge).
+    The sparse build sorts each vertex' few edges, not all 3m of them.
     """
-    rows = F[:, [0, 1, 2, 1, 2, 0]].ravel()
-    cols = F[:, [1, 2, 0, 0, 1, 2]].ravel()
-    return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    rows, cols = F.ravel(), F[:, [1, 2, 0]].ravel()
+    counts = sp.csr_matrix((np.ones(len(rows), dtype=np.int32), (rows, cols)), shape=(n, n))
+    counts.sum_duplicates()
+    return counts
 
 
 def _row_keys(rows, n):
@@ -312,12 +349,6 @@ def _row_keys(rows, n):
             key = key * n + col
         return key
     return np.ascontiguousarray(rows).view(np.dtype((np.void, 8 * rows.shape[1]))).ravel()
-
-
-def _has_repeated_directed_edge(F):
-    directed = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(_row_keys(directed, int(F.max()) + 1))
-    return bool(np.any(key[1:] == key[:-1]))
 
 
 def mesh_scale(V, F=None):
@@ -361,7 +392,9 @@ def validated_mesh(V, F, validated=False):
 
 def count_components(F, n):
     """Number of connected parts of the triangles `F` (m, 3) int over `n` vertices."""
+    return _components(directed_edge_counts(F, n))
+
+
+def _components(edges):
     # One direction of each face's edges suffices for weak connectivity.
-    rows, cols = F.ravel(), F[:, [1, 2, 0]].ravel()
-    A = sp.csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
-    return int(sp.csgraph.connected_components(A, directed=True, connection="weak")[0])
+    return int(sp.csgraph.connected_components(edges, directed=True, connection="weak")[0])

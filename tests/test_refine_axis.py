@@ -48,3 +48,30 @@ def test_sphere_likeness():
     _, spread = sphere_likeness(pot.V, vertex_normals(pot.V, pot.F), _areas(pot.V, pot.F),
                                 scale=diagonal(pot.V))
     assert spread > 0.01
+
+
+def test_vertex_normals_are_the_smoothed_area_weighted_normals():
+    import scipy.sparse as sp
+
+    V, F = blob_mesh(seed=3)
+    n = len(V)
+    # Reference: area-weighted face normals summed per vertex, then averaged
+    # with the edge neighbours (an edge weighs once per face using it) and
+    # twice the vertex itself.
+    face = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    N = np.zeros((n, 3))
+    for j in range(3):
+        np.add.at(N, F[:, j], face)
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    rows = F[:, [0, 1, 2, 1, 2, 0]].ravel()
+    cols = F[:, [1, 2, 0, 0, 1, 2]].ravel()
+    A = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr() + 2 * sp.eye(n)
+    assert np.allclose(vertex_normals(V, F, smoothing=0), N, atol=1e-12)
+    for _ in range(2):
+        N = A @ N
+        N /= np.linalg.norm(N, axis=1, keepdims=True)
+    assert np.allclose(vertex_normals(V, F), N, atol=1e-12)
+    # On a sphere the smoothed normals stay radial.
+    S, G = sphere_mesh(3)
+    radial = S / np.linalg.norm(S, axis=1, keepdims=True)
+    assert np.einsum("ij,ij->i", vertex_normals(S, G), radial).min() > 0.999

@@ -80,3 +80,44 @@ def test_several_components_are_kept_and_reported(sphere):
     m = validate_mesh(np.vstack([V, V + 3]), np.vstack([F, F + len(V)]))
     assert m.n_components == 2 and len(m.V) == 2 * len(V)
     assert any("2 separate parts" in note for note in m.notes)
+
+
+def test_coincident_vertex_check_agrees_with_libigl():
+    import igl
+
+    from core.validate import _may_have_coincident_vertices
+
+    rng = np.random.default_rng(4)
+    tol = 1e-3
+
+    def merged_by_libigl(V):
+        F = np.arange(len(V) - len(V) % 3).reshape(-1, 3)
+        return len(igl.remove_duplicate_vertices(V, F, tol)[0]) < len(V)
+
+    # Points nudged off a grid of the tolerance: crowded (some share a grid
+    # point) or one per grid point; rounding decides what merges.
+    crowded = rng.integers(-6, 6, size=(2000, 3)) * tol
+    lone = np.stack(np.meshgrid(*[np.arange(-6, 7)] * 3), axis=-1).reshape(-1, 3) * tol
+    for nudge in (0.3, 0.49):
+        for V, expected in ((crowded, True), (lone, False)):
+            V = V + rng.uniform(-nudge, nudge, size=V.shape) * tol
+            assert merged_by_libigl(V) == expected
+            assert _may_have_coincident_vertices(V, tol) == expected
+    # 0.4 and 0.6 of the spacing apart from a grid point round apart; 0.2 and 0.4 together.
+    assert not _may_have_coincident_vertices(np.array([[0.4, 0, 0], [0.6, 0, 0]]) * tol, tol)
+    assert _may_have_coincident_vertices(np.array([[0.2, 0, 0], [0.4, 0, 0]]) * tol, tol)
+    assert _may_have_coincident_vertices(np.array([[-0.2, 5, 0], [-0.4, 5, 0]]) * tol, tol)
+
+
+def test_directed_edges_find_conflicts_and_components(sphere):
+    from core.validate import count_components, directed_edge_counts, orient_consistently
+
+    V, F = sphere
+    assert directed_edge_counts(F, len(V)).data.max() == 1
+    flipped = F.copy()
+    flipped[:5] = flipped[:5, ::-1]
+    assert directed_edge_counts(flipped, len(V)).data.max() == 2
+    G, n_flipped = orient_consistently(V, flipped)
+    assert n_flipped == 5 and directed_edge_counts(G, len(V)).data.max() == 1
+    assert count_components(F, len(V)) == 1
+    assert count_components(np.vstack([F, F + len(V)]), 2 * len(V)) == 2
