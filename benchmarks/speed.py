@@ -3,9 +3,10 @@
 Each size is generated in one child process and detected in a fresh one, so
 that the peak resident memory of a row is that of the detection alone (with
 its input loaded). The robust normal-line fit (the classical method) is
-timed on the same mesh in the same process, as the yardstick; ratios
-against it are steadier than seconds on a shared machine, and the CPU time
-of the detection is given beside its wall time. For dense meshes the same
+timed on the same mesh in the same process, as the yardstick; ratios of
+CPU seconds against it are steadier than seconds on a shared machine, and
+the CPU time of the detection is given beside its wall time, its stages in
+CPU seconds. For dense meshes the same
 mesh decimated to 50k vertices is detected too, to check that the full
 resolution is at least as accurate. The paper's pipeline (300 eigenpairs on
 the full mesh) is timed at the sizes given by `--paper-sizes`.
@@ -25,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,17 +58,21 @@ def measure(path, method):
     """Child process: one detection on the saved mesh; print a JSON line."""
     import numpy as np
 
+    import core.detect as detect_module
     from core.axis import Axis
     from core.detect import detect_axis
     from core.laplace import decimate
     from core.normal_line_fit import normal_line_axis_mesh
 
+    # The detector's stopwatch read with the process clock: its stages in CPU
+    # seconds, which waiting for a core on a shared machine does not inflate.
+    detect_module.time = types.SimpleNamespace(perf_counter=time.process_time)
     data = np.load(path)
     V, F = data["V"], data["F"]
     truth = Axis(data["direction"], data["point"])
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     normal_line_axis_mesh(V, F, rng=0)
-    normal_lines = time.perf_counter() - start
+    normal_lines, normal_lines_cpu = time.perf_counter() - start, time.process_time() - cpu
     start, cpu = time.perf_counter(), time.process_time()
     result = detect_axis(V, F, method=method, rng=0)
     total, cpu = time.perf_counter() - start, time.process_time() - cpu
@@ -78,7 +84,8 @@ def measure(path, method):
         decimated = None if coarse is None else coarse.angle_to(truth)
     print(json.dumps({
         "vertices": len(V), "method": method, "total": total, "cpu": cpu,
-        "normal_lines": normal_lines, "timings": result.timings, "peak_mb": peak_mb,
+        "normal_lines": normal_lines, "normal_lines_cpu": normal_lines_cpu,
+        "timings": result.timings, "peak_mb": peak_mb,
         "angle": None if result.axis is None else result.axis.angle_to(truth),
         "decimated_angle": decimated,
     }))
@@ -132,14 +139,16 @@ def main(argv=None):
         f"Machine: {machine()}; one process per row; 1-minute load "
         f"average {min(load):.1f}-{max(load):.1f} while the rows ran (the machine was shared: "
         "wall times above the CPU time are waiting for a core). Broken jar with a handle, "
-        "60 % kept, random pose. Seconds; peak resident memory of the detecting process "
-        "(its input included). Angle errors against the true axis; 'on 50k' is the same "
-        "mesh decimated to 50k vertices first.",
+        "60 % kept, random pose. Seconds; the stages in CPU seconds; the ratio is of CPU "
+        "seconds, detection over the normal-line fit on the same mesh in the same "
+        "process; peak resident memory of the detecting process (its input included). "
+        "Angle errors against the true axis; 'on 50k' is the same mesh decimated to 50k "
+        "vertices first.",
         "",
         "| method | vertices | total (s) | CPU (s) | target (s) | normal-line fit (s) | "
-        "ratio to it | peak memory (MB) | angle error (deg) | on 50k (deg) | "
+        "its CPU (s) | ratio to it | peak memory (MB) | angle error (deg) | on 50k (deg) | "
         + " | ".join(stages) + " |",
-        "|" + "---|" * (10 + len(stages)),
+        "|" + "---|" * (11 + len(stages)),
     ]
     for row in rows:
         n = row["vertices"]
@@ -154,7 +163,8 @@ def main(argv=None):
         cells = [f"{row['timings'].get(s, 0.0):.2f}" for s in stages]
         lines.append(
             f"| {row['method']} | {n} | {row['total']:.2f} | {row['cpu']:.2f} | {target} "
-            f"| {row['normal_lines']:.2f} | {row['total'] / max(row['normal_lines'], 1e-9):.0f}x "
+            f"| {row['normal_lines']:.2f} | {row['normal_lines_cpu']:.2f} "
+            f"| {row['cpu'] / max(row['normal_lines_cpu'], 1e-9):.1f}x "
             f"| {peak} | {angle} | {coarse} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     print(text)
