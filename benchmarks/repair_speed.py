@@ -72,8 +72,8 @@ def measure(path, run):
     # The stopwatches of core read with the process clock: stages in CPU
     # seconds, which waiting for a core on a shared machine does not inflate.
     cpu_clock = types.SimpleNamespace(perf_counter=time.process_time)
-    for module in list(sys.modules.values()):
-        if module.__name__.startswith("core.") and getattr(module, "time", None) is time:
+    for name, module in list(sys.modules.items()):
+        if name.startswith("core.") and getattr(module, "time", None) is time:
             module.time = cpu_clock
     data = np.load(path)
     V, F, mask = data["V"], data["F"], data["mask"]
@@ -170,11 +170,9 @@ def main(argv=None):
             f"| {row['cpu'] / detect['cpu']:.2f} | {row['peak_mb']:.0f} "
             f"| {row['fill']} | {stages} |")
     lines.append("")
-    for size in sorted({row["vertices"] for _, _, row, _ in rows}):
-        target = _near(TARGET_SECONDS, size)
-        if target is None:
-            continue
-        same = [(label, row) for _, label, row, _ in rows if row["vertices"] == size]
+    for size, target in TARGET_SECONDS.items():
+        same = [(label, row) for _, label, row, _ in rows
+                if _near({size: True}, row["vertices"])]
         if _near(TARGET_MEMORY_MB, size) is not None:
             same = [(label, row) for label, row in same if label.startswith("rotate + piece")]
         if not same:
@@ -188,7 +186,8 @@ def main(argv=None):
         extra = "" if memory is None else (
             f"; peak memory {peak:.0f} MB (target {memory}, "
             f"{'met' if peak <= memory else 'missed'})")
-        lines.append(f"Slowest counted repair at {size} vertices: {slowest['cpu']:.1f} CPU "
+        lines.append(f"Slowest counted repair at about {size} vertices ({slowest['vertices']}): "
+                     f"{slowest['cpu']:.1f} CPU "
                      f"seconds ({slowest['seconds']:.1f} s wall), {label} (target "
                      f"{target:.0f} s, {verdict}){extra}.")
     text = "\n".join(lines) + "\n"

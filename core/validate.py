@@ -231,7 +231,7 @@ def _may_have_coincident_vertices(V, tolerance):
     if not rounded.max() < 2.0**62:
         return True
     K = np.copysign(rounded, Q, out=rounded).astype(np.int64).view(np.uint64)
-    # Multipliers: odd 64-bit constants (golden ratio and two primes); the
+    # Multipliers: the 64-bit golden-ratio constant and two of xxHash64's primes; the
     # products wrap around, which a hash may do.
     key = np.sort(K[:, 0] * np.uint64(0x9E3779B97F4A7C15) + K[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
                   + K[:, 2] * np.uint64(0x165667B19E3779F9))
