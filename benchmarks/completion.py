@@ -28,6 +28,12 @@ Run from the repository root::
     python benchmarks/completion.py --damage "fractured small" "fractured severe" \
         --points 100000 --rows-json benchmarks/results/completion_rows_closed.json \
         --out benchmarks/results/completion_closed.md
+    python benchmarks/completion.py --base-heights 0.05 0.1 0.2 --complete-base on \
+        --out benchmarks/results/completion_base_on.md
+
+`--base-heights` runs "base H" rows (a band from below the base up to H of the
+height lost, nothing below); `--complete-base on/off` sets ``complete_base``
+for auto and revolve.
 """
 
 from __future__ import annotations
@@ -77,7 +83,21 @@ DAMAGE = {
     "fractured severe": ("closed, 3 fragments x 0.18 lost",
                          lambda pot, seed: fracture_pot(pot, 3, 0.18, rng=seed)),
 }
-BAND_ROWS = ("neck + lip sherd", "base + foot sherd", "base")
+BAND_ROWS = ["neck + lip sherd", "base + foot sherd", "base"]
+# Modes whose settings have `complete_base` (rotate has no profile).
+PROFILE_MODES = ("auto", "revolve")
+
+
+def add_base_rows(heights):
+    """Add a "base H" damage row per height: the band from below the base to H lost."""
+    names = []
+    for height in heights:
+        name = f"base {height:g}"
+        DAMAGE[name] = (f"band 0-{height:g} lost, nothing below",
+                        lambda pot, seed, h=height: break_band(pot, -0.06, h, rng=seed))
+        BAND_ROWS.append(name)
+        names.append(name)
+    return names
 
 
 def support_of(pot):
@@ -108,7 +128,7 @@ def detected_axis(pot, seed):
     return result.axis, result.support_mask
 
 
-def run_case(pot, level, seed, n_points, detect=True):
+def run_case(pot, level, seed, n_points, detect=True, complete_base=None):
     broken = DAMAGE[level][1](pot, seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
     row = {"vertices": len(broken.V), "e_input": reference.score(broken.V, broken.F),
@@ -128,9 +148,12 @@ def run_case(pot, level, seed, n_points, detect=True):
         axis, mask = broken.axis, support_of(broken)
     repairer = Repairer(broken.V, broken.F, axis, mask)
     for mode in MODES:
+        options = ({"complete_base": complete_base}
+                   if complete_base is not None and mode in PROFILE_MODES else {})
         t0 = time.perf_counter()
         try:
-            result = repairer.run(mode=mode, rng=seed, want_piece=mode == "auto", stitch="auto")
+            result = repairer.run(mode=mode, rng=seed, want_piece=mode == "auto", stitch="auto",
+                                  **options)
         except Exception as err:  # a failing repair is a result, not a crash of the benchmark
             row[f"error_{mode}"] = f"{type(err).__name__}: {err}"
             row[f"e_{mode}"], row[f"t_{mode}"] = row["e_input"], float("nan")
@@ -215,7 +238,14 @@ def main():
     parser.add_argument("--axis", choices=("detected", "true"), default="detected",
                         help="repair about the axis and support that detect_axis finds on the "
                              "broken pot (as a restorer would), or about the true ones")
-    parser.add_argument("--damage", nargs="*", choices=list(DAMAGE), default=list(DAMAGE))
+    parser.add_argument("--damage", nargs="*", default=None,
+                        help=f"rows to run (default: all of {', '.join(DAMAGE)}; only the "
+                             "base rows when --base-heights is given)")
+    parser.add_argument("--base-heights", type=float, nargs="*", default=[],
+                        help="run a 'base H' row per height H: a band from below the base "
+                             "up to H of the height lost, nothing below")
+    parser.add_argument("--complete-base", choices=("default", "on", "off"), default="default",
+                        help="complete_base for auto and revolve (default: their defaults)")
     parser.add_argument("--kinds", nargs="*", choices=KINDS, default=list(KINDS))
     parser.add_argument("--handles", type=int, nargs="*", default=[0, 1],
                         help="handle groups to run (default: 0 and 1)")
@@ -226,16 +256,28 @@ def main():
                         help="make the table from saved rows instead of running")
     parser.add_argument("--out", type=Path, default=None,
                         help="default: benchmarks/results/completion.md, or "
-                             "completion_true_axis.md with --axis true")
+                             "completion_true_axis.md with --axis true (completion_base*.md "
+                             "with --base-heights)")
     args = parser.parse_args()
+    base_rows = add_base_rows(args.base_heights)
+    if args.damage is None:
+        args.damage = base_rows or list(DAMAGE)
+    unknown = sorted(set(args.damage) - set(DAMAGE))
+    if unknown:
+        parser.error(f"unknown damage row(s): {', '.join(unknown)}")
+    complete_base = {"default": None, "on": True, "off": False}[args.complete_base]
     detect = args.axis == "detected"
     if args.out is None:
         name = "completion.md" if detect else "completion_true_axis.md"
+        if base_rows:
+            name = name.replace("completion", "completion_base")
         args.out = ROOT / "benchmarks" / "results" / name
 
     results = {}
     if args.from_json:
         saved = [row for path in args.from_json for row in json.loads(path.read_text())]
+        add_base_rows(sorted({float(r["level"].split()[1]) for r in saved
+                              if r["level"] not in DAMAGE and r["level"].startswith("base ")}))
         for handles in sorted({r["handles"] for r in saved}):
             for level in DAMAGE:
                 rows = [r for r in saved if r["handles"] == handles and r["level"] == level]
@@ -251,7 +293,8 @@ def main():
                     pot = make_pot(kind, rng=100 * handles + seed, n_vertices=args.vertices,
                                    handles=handles)
                     for level in args.damage:
-                        row = run_case(pot, level, seed + 1, args.points, detect)
+                        row = run_case(pot, level, seed + 1, args.points, detect,
+                                       complete_base)
                         row.update(kind=kind, handles=handles, level=level)
                         results[(level, handles)].append(row)
                         print(f"{kind:6s} handles={handles} {level:18s} "

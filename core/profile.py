@@ -18,8 +18,9 @@ extraction works on an occupancy image of those (r, h) samples:
    is the section; a stretch thinner than 0.6 wall thicknesses (a wall seen
    from one side only) is given the wall thickness behind its samples, and
    separate parts are joined by straight walls across the gaps; a base
-   that stops short of the axis (its centre broken
-   away) is continued horizontally to the axis;
+   that stops short of the axis (its centre broken away) is continued
+   horizontally to the axis, where its lowest rows cross a floor rather
+   than the cut end of a wall;
 5. its boundary traced as a pixel polygon, smoothed, each vertex moved onto
    a line fitted to the nearby samples (sub-pixel accuracy), simplified.
 
@@ -557,16 +558,19 @@ def bridge_parts(B, thickness, min_share=0.05):
     return result, gaps, n_labels - 1 - len(big)
 
 
-def extend_base_to_axis(B, max_gap, near_bottom, reach):
+def extend_base_to_axis(B, max_gap, near_bottom, reach, thickness):
     """Continue a base that stops short of the axis horizontally to it.
 
     The innermost end of the lower half of the section counts as a broken
     base if it lies within `max_gap` columns of the axis and within
     `near_bottom` rows of the section's lowest row (a wall seen in section
-    ends far from the axis, or high above the bottom). Every row from the
-    lowest up to that end whose section starts within `reach` columns of the
-    innermost end is filled to the axis, which keeps the base's thickness.
-    Returns the new image and the number of rows extended.
+    ends far from the axis, or high above the bottom), and if the rows up to
+    it cross a floor rather than a wall (their runs of pixels at least twice
+    `thickness` across): the cut end of a narrow wall, a base lost below it,
+    lies near the axis too. Every row from the lowest up to that end whose
+    section starts within `reach` columns of the innermost end is filled to
+    the axis, which keeps the base's thickness. Returns the new image and the
+    number of rows extended.
     """
     rows = np.flatnonzero(B.any(axis=1))
     if len(rows) == 0:
@@ -576,6 +580,12 @@ def extend_base_to_axis(B, max_gap, near_bottom, reach):
     innermost = start.min()
     end_top = lower[start <= innermost + 2].max()
     if innermost == 0 or innermost > max_gap or end_top > rows.min() + near_bottom:
+        return B, 0
+    # A floor's rows run from its broken end out to the wall; a wall's cut end is
+    # about a wall thickness across (thicker near the base: 2 thicknesses allowed).
+    edges = _wall_edges(B, np.arange(rows.min(), max(end_top, rows.min() + 2) + 1))
+    slope = np.polyfit(edges[:, 0], edges[:, 1], 1)[0] if len(edges) >= 2 else 0.0
+    if len(edges) and np.median(edges[:, 1] - edges[:, 2]) < 2.0 * thickness * np.hypot(1.0, slope):
         return B, 0
     band = (lower <= end_top) & (start <= innermost + reach)
     B = B.copy()
@@ -882,7 +892,8 @@ def _base_and_rim(right, grid, r_max, thickness, complete_base, notes):
     """
     pixel = grid.pixel
     right, extended = extend_base_to_axis(
-        right, AXIS_GAP * r_max / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel
+        right, AXIS_GAP * r_max / pixel, 4.0 * thickness / pixel, 4.0 * thickness / pixel,
+        thickness / pixel,
     )
     if extended:
         notes.append(f"extended the base horizontally to the axis over {extended} pixel rows")
@@ -907,7 +918,13 @@ def _base_and_rim(right, grid, r_max, thickness, complete_base, notes):
             notes.append(
                 f"inferred a base (nothing below the lowest break shows it): the wall "
                 f"continued {depth * pixel:.4g} down its own curve and closed by a floor "
-                f"of the wall thickness at height {grid.height(bottom):.4g}")
+                f"of the wall thickness at height {grid.height(bottom):.4g}; that depth is "
+                f"a guess ({BASE_DEPTH:.0%} of the surviving height at most), not measured")
+    elif not has_base:
+        notes.append(
+            "no base: nothing below the lowest break shows the floor, and the surviving wall "
+            "does not fix how far down it was; none is invented (complete_base=True "
+            "guesses one by continuing the wall down its own curve)")
     has_rim = not bool(np.any(reaches_axis > mid))
     return right, grid, has_base, has_rim
 

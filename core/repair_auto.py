@@ -160,10 +160,6 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         if len(PF):
             notes.append(f"the profile fills {len(PF)} triangles where neither the input nor "
                          "a rotated copy shows the surface")
-        if not profile.has_base:
-            notes.append("nothing below the lowest break shows the base: none is invented "
-                         "(complete_base=True infers one by continuing the wall down its "
-                         "own curve)")
         notes += [n for n in profile.notes if n not in notes]
     timings["check"] = time.perf_counter() - t
 

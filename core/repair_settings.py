@@ -109,7 +109,8 @@ class AutoSettings:
         where it would meet the axis) and closed by a floor of the wall's
         thickness (see `core.profile.extrapolate_base`). Off by default: that
         height is a guess, and a guess too low or too high scores below the
-        input. A foot sherd below the break is always joined.
+        input (`benchmarks/base_inference.py`, on generated pots and real
+        scans). A foot sherd below the break is always joined.
     segments : int or None
         Angular resolution of the revolved profile.
     fill_tolerance : float

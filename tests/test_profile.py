@@ -82,8 +82,11 @@ def test_missing_base_is_closed_across_the_break_or_completed_on_request():
     assert (profile.polygon[:, 0] > 0.15).all()
     assert hausdorff(profile.polygon[profile.polygon[:, 1] > 0.45],
                      truth_above[truth_above[:, 1] > 0.45]) < 0.02 * diag
+    # Nothing shows how far down the floor was: the notes say so and none is invented.
+    assert any("none is invented" in note for note in profile.notes)
     completed = extract_profile(V, F, axis, upper, rng=0, n_samples=100_000, complete_base=True)
     assert completed.has_base
+    assert any("inferred a base" in note and "a guess" in note for note in completed.notes)
     assert completed.area > profile.area
     assert (completed.polygon[:, 0] == 0).any()
 
@@ -141,3 +144,19 @@ def test_a_wall_seen_from_one_side_only_gets_the_wall_thickness():
     true_area = 0.5 * np.sum(section[:, 0] * np.roll(section[:, 1], -1)
                              - np.roll(section[:, 0], -1) * section[:, 1])
     assert profile.area == pytest.approx(true_area, rel=0.05)
+
+
+def test_a_floor_broken_short_of_the_axis_is_continued_to_it():
+    from devtools import synthetic
+
+    pot = synthetic.make_pot("vase", rng=3, n_vertices=8000)
+    h = pot.V[:, 1]
+    radius = np.hypot(pot.V[:, 0], pot.V[:, 2])
+    # The floor's centre broken away (radius below 0.08, both floor surfaces): the ring
+    # left runs from there out to the wall, and is continued to the axis.
+    holed = ~((radius[pot.F] < 0.08) & (h[pot.F] < 0.15)).any(axis=1)
+    with_hole = extract_profile(pot.V, pot.F[holed], pot.axis, rng=0, n_samples=60_000)
+    assert any("extended the base" in note for note in with_hole.notes)
+    assert with_hole.has_base
+    on_axis = with_hole.polygon[with_hole.polygon[:, 0] == 0]
+    assert on_axis[:, 1].min() == pytest.approx(0.0, abs=0.02)

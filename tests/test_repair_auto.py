@@ -85,10 +85,19 @@ def test_a_base_lost_with_nothing_below_is_inferred_only_when_asked_and_said_so(
     assert not plain.profile.has_base
     plain_after = reference.score(*plain.repaired)
     assert plain_after >= before
+    # Revolve mode says so too, and its solid has no floor: nothing near the axis.
+    revolved = repair(broken.V, broken.F, broken.axis, mask, mode="revolve", rng=0)
+    assert any("none is invented" in note for note in revolved.notes)
+    solid_V = revolved.solid[0]
+    off_axis = np.linalg.norm(np.cross(solid_V - broken.axis.point, broken.axis.direction),
+                              axis=1)
+    # The narrowest inner wall (a neck) lies 1.5 wall thicknesses (0.06) from the axis.
+    assert off_axis.min() > 0.03
     closed = repair(broken.V, broken.F, broken.axis, mask, rng=0, complete_base=True)
     assert closed.profile.has_base
     inferred = [note for note in closed.notes if "inferred a base" in note]
-    assert len(inferred) == 1 and "at height" in inferred[0]
+    assert len(inferred) == 1 and "at height" in inferred[0] and "a guess" in inferred[0]
+    assert not any("none is invented" in note for note in closed.notes)
     # The wall goes on down its own curve and a floor closes it, below the lowest
     # surviving wall and at most BASE_DEPTH of the surviving height lower.
     fill_V = closed.fill[0]
@@ -186,3 +195,23 @@ def test_polygon_signed_distance_matches_every_edge_measured():
     inside = crosses.sum(axis=1) % 2 == 1
     np.testing.assert_allclose(polygon_signed_distance(points, polygon),
                                np.where(inside, -distance, distance), atol=1e-12)
+
+
+def test_the_cut_end_of_a_narrow_wall_is_not_taken_for_a_broken_floor():
+    """A real flower pot, its bottom 0.15 of the height cut off square to the axis.
+
+    Its tapered wall ends within half the largest radius of the axis, where a floor
+    broken short of the axis would end; read as one, a floor was laid across the cut
+    (all false volume) and the repair scored below its input (E 0.831 -> 0.780).
+    """
+    from benchmarks.base_inference import real_cases
+
+    _, _, _, intact, (V, F), axis = next(real_cases(["flower_pot_goo"], [0.15]))
+    reference = CompletionReference(*intact, n_points=60_000, rng=0)
+    before = reference.score(V, F)
+    mask = symmetric_support(V, axis, F=F).mask
+    result = repair(V, F, axis, mask, rng=1)
+    assert not result.profile.has_base
+    assert not any("extended the base" in note for note in result.notes)
+    assert any("none is invented" in note for note in result.notes)
+    assert reference.score(*result.repaired) >= before
