@@ -14,6 +14,8 @@ import numpy as np
 
 # Winding number above which a point counts as inside (robust to open and overlapping parts).
 INSIDE_WINDING = 0.5
+# `occupancy` halves triangles longer than this many times the median longest edge.
+LONG_TRIANGLE = 2.0
 
 
 def bounding_box_diagonal(V):
@@ -215,8 +217,65 @@ def occupancy(V, F, points):
     F = np.ascontiguousarray(F, dtype=np.int64)
     if len(F) == 0:
         return np.zeros(len(points), dtype=bool)
+    # A long triangle is evaluated exactly for every point within its length (the tree's
+    # far-field test fails there): a few hundred slivers bridging a break made this 20 times
+    # slower. Halving them gives the same surface, so the same winding number, in short parts.
+    limit = LONG_TRIANGLE * float(np.sqrt(np.median(_longest_edges_squared(V, F))))
+    if limit > 0:
+        V, F = split_long_triangles(V, F, limit)
     winding = igl.fast_winding_number(V, F, np.ascontiguousarray(points, dtype=float))
     return winding > INSIDE_WINDING
+
+
+def _longest_edges_squared(V, F):
+    """(m,) squared length of the longest edge of each triangle of (V, F)."""
+    P = V[F]
+    squared = ((P[:, [1, 2, 0]] - P) ** 2).sum(axis=-1)
+    return squared.max(axis=1)
+
+
+def split_long_triangles(V, F, max_edge):
+    """The same surface with no edge longer than `max_edge`: long triangles halved repeatedly.
+
+    Each triangle whose longest edge exceeds `max_edge` is cut at that edge's
+    midpoint into two of the same orientation, until none does. The cuts
+    leave T-junctions (the neighbour across the cut edge keeps it whole), so
+    the result is a triangle soup covering exactly the same points: right
+    for a winding number, not for topology.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    max_edge : float
+        Positive length.
+
+    Returns
+    -------
+    V : (n + k, 3) float
+        `V` followed by the k midpoints added.
+    F : (m', 3) int
+        The short triangles of `F` unchanged, then the halves.
+    """
+    if not max_edge > 0:
+        raise ValueError("max_edge must be a positive length")
+    V = np.asarray(V, dtype=float)
+    F = np.asarray(F, dtype=np.int64)
+    short = []
+    while len(F):
+        P = V[F]
+        squared = ((P[:, [1, 2, 0]] - P) ** 2).sum(axis=-1)
+        corner = squared.argmax(axis=1)
+        long = squared[np.arange(len(F)), corner] > max_edge**2
+        short.append(F[~long])
+        F, corner, P = F[long], corner[long], P[long]
+        rows = np.arange(len(F))
+        # Corners a, b of the long edge and c opposite: (a, b, c) -> (a, m, c), (m, b, c).
+        a, b, c = F[rows, corner], F[rows, (corner + 1) % 3], F[rows, (corner + 2) % 3]
+        middle = len(V) + rows
+        V = np.concatenate([V, 0.5 * (P[rows, corner] + P[rows, (corner + 1) % 3])])
+        F = np.concatenate([np.stack([a, middle, c], axis=1), np.stack([middle, b, c], axis=1)])
+    return V, np.concatenate(short)
 
 
 def boundary_edge_faces(F, n):
@@ -234,15 +293,13 @@ def boundary_edge_faces(F, n):
     (m, 3) bool
         Entry k is True when the edge opposite corner k is a boundary edge.
     """
-    import igl
-
-    edges = np.asarray(igl.boundary_facets(F)[0], dtype=np.int64).reshape(-1, 2)
-    boundary_keys = np.sort(edges, axis=1) @ np.array([n, 1])
-    out = np.zeros((len(F), 3), dtype=bool)
-    for k in range(3):
-        opposite = np.sort(F[:, [(k + 1) % 3, (k + 2) % 3]], axis=1) @ np.array([n, 1])
-        out[:, k] = np.isin(opposite, boundary_keys)
-    return out
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    # Edge k of each face joins corners k + 1 and k + 2; as one integer per undirected edge,
+    # a boundary edge is one whose integer occurs once.
+    opposite = F[:, [[1, 2], [2, 0], [0, 1]]]
+    keys = opposite.min(axis=2) * n + opposite.max(axis=2)
+    _, index, counts = np.unique(keys.ravel(), return_inverse=True, return_counts=True)
+    return (counts[index] == 1).reshape(-1, 3)
 
 
 # Helpers of the repair side: watertightness, and input-vertex values on the cleaned mesh.
@@ -257,10 +314,12 @@ def is_watertight(F):
     if len(F) == 0:
         return False
     half = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    directed = np.unique(half, axis=0, return_counts=True)[1]
+    # Each edge as one integer: sorting those is several times faster than sorting rows.
+    n = int(F.max()) + 1
+    directed = np.unique(half[:, 0] * n + half[:, 1], return_counts=True)[1]
     if (directed != 1).any():
         return False
-    undirected = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)[1]
+    undirected = np.unique(half.min(axis=1) * n + half.max(axis=1), return_counts=True)[1]
     return bool((undirected == 2).all())
 
 

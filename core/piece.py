@@ -157,8 +157,7 @@ class _VoxelBand:
     @classmethod
     def near_missing(cls, SV, SF, original, voxel, tolerance):
         """The band around the solid's vertices off the original, or None if there are none."""
-        sqr, _, _ = igl.point_mesh_squared_distance(SV, original.V, original.F)
-        seeds = SV[sqr > tolerance**2]
+        seeds = SV[~_within(SV, original, tolerance)]
         if len(seeds) == 0:
             return None
         reach = solid_thickness(SV, SF) + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
@@ -186,8 +185,9 @@ class _VoxelBand:
     def piece(self, SV, SF, original, tolerance, progress):
         """(counts) bool grid: voxels inside the solid and not covered by the original."""
         report(progress, 0.1, "occupancy of the completed solid")
-        in_solid = occupancy(SV, SF, self.centres)
-        candidates = np.flatnonzero(in_solid)
+        # Beside an original vertex a voxel is covered whatever the solid: not tested.
+        candidates = np.flatnonzero(_far_from_vertices(self.centres, original.V, tolerance))
+        candidates = candidates[occupancy(SV, SF, self.centres[candidates])]
         report(progress, 0.5, "distance to the original")
         sqr, _, _ = igl.point_mesh_squared_distance(self.centres[candidates], original.V,
                                                     original.F)
@@ -199,6 +199,28 @@ class _VoxelBand:
         inside_piece = self.ijk[candidates[~covered]]
         piece[inside_piece[:, 0], inside_piece[:, 1], inside_piece[:, 2]] = True
         return piece
+
+
+def _far_from_vertices(points, V, tolerance):
+    """(p,) bool: no vertex of `V` closer than `tolerance` to the point.
+
+    Such a point may still be that close to the surface, between vertices.
+    """
+    distance, _ = cKDTree(V).query(points, distance_upper_bound=tolerance)
+    return ~(distance < tolerance)
+
+
+def _within(points, mesh, tolerance):
+    """(p,) bool: each point at most `tolerance` from the surface of `mesh`.
+
+    A vertex that close settles it; the distance to the triangles is measured
+    only for the other points (most solid vertices are the original's own).
+    """
+    within = ~_far_from_vertices(points, mesh.V, tolerance)
+    rest = np.flatnonzero(~within)
+    sqr, _, _ = igl.point_mesh_squared_distance(points[rest], mesh.V, mesh.F)
+    within[rest] = sqr <= tolerance**2
+    return within
 
 
 def _without_slivers(piece, voxel, min_volume):

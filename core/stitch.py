@@ -276,16 +276,46 @@ class _Border:
         partner = np.full(len(loop), -1)
         param = np.zeros(len(loop))
         for part in np.unique(own):
-            tree, keep = self._tree_without(int(part))
-            if tree is None:
-                continue
             rows = np.flatnonzero(own == part)
-            distance, nearest = tree.query(self.V[loop[rows]], distance_upper_bound=tolerance)
-            found = np.isfinite(distance)
-            chosen = keep[nearest[found]]
-            partner[rows[found]] = self.owner[chosen]
-            param[rows[found]] = self.param[chosen]
+            chosen = self._nearest_of_others(self.V[loop[rows]], int(part), tolerance)
+            found = chosen >= 0
+            partner[rows[found]] = self.owner[chosen[found]]
+            param[rows[found]] = self.param[chosen[found]]
         return partner, param
+
+    def _nearest_of_others(self, points, part, tolerance, k=16):
+        """Per point, the nearest sample of another part within `tolerance` (its index), or -1.
+
+        The `k` nearest samples of any part come from one tree of them all;
+        only where all `k` are the point's own part and within reach, a
+        nearer one of another part may lie beyond them, and the tree without
+        the own part answers (one such tree per part is costly: a fill in
+        many parts built hundreds).
+        """
+        if "all" not in self._trees:
+            valid = np.flatnonzero(self.sample_part >= 0)
+            self._trees["all"] = (cKDTree(self.points[valid]) if len(valid) else None, valid)
+        tree, valid = self._trees["all"]
+        chosen = np.full(len(points), -1)
+        if tree is None:
+            return chosen
+        k = min(k, len(valid))
+        distance, nearest = tree.query(points, k=k, distance_upper_bound=tolerance)
+        distance, nearest = distance.reshape(len(points), k), nearest.reshape(len(points), k)
+        within = np.isfinite(distance)
+        sample = valid[np.where(within, nearest, 0)]
+        other = within & (self.sample_part[sample] != part)
+        first = other.argmax(axis=1)
+        has = other.any(axis=1)
+        chosen[has] = sample[has, first[has]]
+        unsure = np.flatnonzero(~has & within[:, -1])
+        if len(unsure):
+            tree, keep = self._tree_without(part)
+            if tree is not None:
+                distance, nearest = tree.query(points[unsure], distance_upper_bound=tolerance)
+                found = np.isfinite(distance)
+                chosen[unsure[found]] = keep[nearest[found]]
+        return chosen
 
 
 def _zip(a, b, position):

@@ -1,3 +1,4 @@
+import igl
 import numpy as np
 import pytest
 from helpers import box_mesh, sphere_mesh
@@ -10,6 +11,7 @@ from core.meshutil import (
     is_watertight,
     occupancy,
     signed_volume,
+    split_long_triangles,
     submesh,
     values_on_clean,
     weighted_median,
@@ -101,6 +103,45 @@ def test_occupancy_of_a_sphere_and_of_an_empty_mesh():
     points = np.array([[0.0, 0.0, 0.0], [0.5, 0.2, -0.3], [1.5, 0.0, 0.0], [0.0, -2.0, 0.0]])
     assert occupancy(V, F, points).tolist() == [True, True, False, False]
     assert not occupancy(V, F[:0], points).any()
+
+
+def _box_with_a_fanned_top():
+    """A closed unit box of small triangles whose top is a fan of long ones from its centre."""
+    V, F = box_mesh(subdivisions=3)
+    top = (V[F][:, :, 2] > 0.49).all(axis=1)
+    F = F[~top]
+    loop = igl.boundary_loop(F)
+    centre = len(V)
+    V = np.vstack([V, [0.0, 0.0, 0.5]])
+    fan = np.stack([np.full(len(loop), centre), loop, np.roll(loop, -1)], axis=1)
+    # Outward, as the rest of the box: the other way round it would cancel the top's volume.
+    if signed_volume(V, np.vstack([F, fan[:, ::-1]])) > signed_volume(V, np.vstack([F, fan])):
+        fan = fan[:, ::-1]
+    return V, np.vstack([F, fan])
+
+
+def test_split_long_triangles_keeps_the_surface_and_shortens_every_edge():
+    V, F = _box_with_a_fanned_top()
+    SV, SF = split_long_triangles(V, F, 0.1)
+    edges = np.linalg.norm(SV[SF] - SV[SF][:, [1, 2, 0]], axis=2)
+    assert edges.max() <= 0.1 and len(SF) > len(F)
+    assert np.allclose(SV[: len(V)], V)
+    assert igl.doublearea(SV, SF).sum() == pytest.approx(igl.doublearea(V, F).sum())
+    assert signed_volume(SV, SF) == pytest.approx(1.0)
+    points = np.random.default_rng(0).uniform(-0.7, 0.7, size=(300, 3))
+    exact = igl.winding_number(V, F, points)
+    assert np.allclose(igl.winding_number(SV, SF, points), exact, atol=1e-9)
+    with pytest.raises(ValueError, match="positive"):
+        split_long_triangles(V, F, 0.0)
+
+
+def test_occupancy_of_a_box_with_long_triangles():
+    V, F = _box_with_a_fanned_top()
+    points = np.random.default_rng(1).uniform(-0.7, 0.7, size=(2000, 3))
+    inside = (np.abs(points) < 0.5).all(axis=1)
+    # Points within a hair of the surface are left out: either answer is right there.
+    clear = (np.abs(np.abs(points) - 0.5) > 1e-3).all(axis=1)
+    assert np.array_equal(occupancy(V, F, points)[clear], inside[clear])
 
 
 def test_boundary_edge_faces_of_a_closed_and_an_open_mesh():
