@@ -258,14 +258,14 @@ class _Border:
         self.owner = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
         self.param = np.concatenate(param) if param else np.zeros(0)
         self.sample_part = np.concatenate(part) if part else np.zeros(0, dtype=np.int64)
-        self._trees = {}
+        self._all_samples = None
 
-    def _tree_without(self, part):
-        """A KD-tree of the samples of every other part (and the samples' indices)."""
-        if part not in self._trees:
-            keep = np.flatnonzero((self.sample_part >= 0) & (self.sample_part != part))
-            self._trees[part] = (cKDTree(self.points[keep]) if len(keep) else None, keep)
-        return self._trees[part]
+    def _tree(self):
+        """A KD-tree of the samples of every part (not of bridges' own edges), and their indices."""
+        if self._all_samples is None:
+            valid = np.flatnonzero(self.sample_part >= 0)
+            self._all_samples = (cKDTree(self.points[valid]) if len(valid) else None, valid)
+        return self._all_samples
 
     def partners(self, index, tolerance):
         """For each vertex of loop `index`: the nearest border of another part within `tolerance`.
@@ -283,38 +283,28 @@ class _Border:
             param[rows[found]] = self.param[chosen[found]]
         return partner, param
 
-    def _nearest_of_others(self, points, part, tolerance, k=16):
+    def _nearest_of_others(self, points, part, tolerance):
         """Per point, the nearest sample of another part within `tolerance` (its index), or -1.
 
-        The `k` nearest samples of any part come from one tree of them all;
-        only where all `k` are the point's own part and within reach, a
-        nearer one of another part may lie beyond them, and the tree without
-        the own part answers (one such tree per part is costly: a fill in
-        many parts built hundreds).
+        From one tree of all samples, asked for every sample within reach:
+        a tree per part without its own samples cost more (a fill in many
+        parts built hundreds of them).
         """
-        if "all" not in self._trees:
-            valid = np.flatnonzero(self.sample_part >= 0)
-            self._trees["all"] = (cKDTree(self.points[valid]) if len(valid) else None, valid)
-        tree, valid = self._trees["all"]
+        tree, valid = self._tree()
         chosen = np.full(len(points), -1)
-        if tree is None:
+        if tree is None or len(points) == 0:
             return chosen
-        k = min(k, len(valid))
-        distance, nearest = tree.query(points, k=k, distance_upper_bound=tolerance)
-        distance, nearest = distance.reshape(len(points), k), nearest.reshape(len(points), k)
-        within = np.isfinite(distance)
-        sample = valid[np.where(within, nearest, 0)]
-        other = within & (self.sample_part[sample] != part)
-        first = other.argmax(axis=1)
-        has = other.any(axis=1)
-        chosen[has] = sample[has, first[has]]
-        unsure = np.flatnonzero(~has & within[:, -1])
-        if len(unsure):
-            tree, keep = self._tree_without(part)
-            if tree is not None:
-                distance, nearest = tree.query(points[unsure], distance_upper_bound=tolerance)
-                found = np.isfinite(distance)
-                chosen[unsure[found]] = keep[nearest[found]]
+        near = tree.query_ball_point(points, tolerance)
+        row = np.repeat(np.arange(len(points)), [len(n) for n in near])
+        sample = valid[np.concatenate([np.asarray(n, dtype=np.int64) for n in near])]
+        other = self.sample_part[sample] != part
+        row, sample = row[other], sample[other]
+        squared = ((self.points[sample] - points[row]) ** 2).sum(axis=1)
+        # Per point (row) the sample of least distance: the first of its rows in this order.
+        order = np.lexsort((squared, row))
+        row, sample = row[order], sample[order]
+        first = np.r_[True, row[1:] != row[:-1]] if len(row) else np.zeros(0, dtype=bool)
+        chosen[row[first]] = sample[first]
         return chosen
 
 
