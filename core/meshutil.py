@@ -220,9 +220,12 @@ def occupancy(V, F, points):
     # A long triangle is evaluated exactly for every point within its length (the tree's
     # far-field test fails there): a few hundred slivers bridging a break made this 20 times
     # slower. Halving them gives the same surface, so the same winding number, in short parts.
-    limit = LONG_TRIANGLE * float(np.sqrt(np.median(_longest_edges_squared(V, F))))
-    if limit > 0:
-        V, F = split_long_triangles(V, F, limit)
+    squared = _longest_edges_squared(V, F)
+    limit = LONG_TRIANGLE**2 * float(np.median(squared))
+    long = squared > limit
+    if limit > 0 and long.any():
+        V, halves = split_long_triangles(V, F[long], np.sqrt(limit))
+        F = np.concatenate([F[~long], halves])
     winding = igl.fast_winding_number(V, F, np.ascontiguousarray(points, dtype=float))
     return winding > INSIDE_WINDING
 
