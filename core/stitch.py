@@ -258,14 +258,14 @@ class _Border:
         self.owner = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
         self.param = np.concatenate(param) if param else np.zeros(0)
         self.sample_part = np.concatenate(part) if part else np.zeros(0, dtype=np.int64)
-        self._trees = {}
+        self._all_samples = None
 
-    def _tree_without(self, part):
-        """A KD-tree of the samples of every other part (and the samples' indices)."""
-        if part not in self._trees:
-            keep = np.flatnonzero((self.sample_part >= 0) & (self.sample_part != part))
-            self._trees[part] = (cKDTree(self.points[keep]) if len(keep) else None, keep)
-        return self._trees[part]
+    def _tree(self):
+        """A KD-tree of the samples of every part (not of bridges' own edges), and their indices."""
+        if self._all_samples is None:
+            valid = np.flatnonzero(self.sample_part >= 0)
+            self._all_samples = (cKDTree(self.points[valid]) if len(valid) else None, valid)
+        return self._all_samples
 
     def partners(self, index, tolerance):
         """For each vertex of loop `index`: the nearest border of another part within `tolerance`.
@@ -276,16 +276,36 @@ class _Border:
         partner = np.full(len(loop), -1)
         param = np.zeros(len(loop))
         for part in np.unique(own):
-            tree, keep = self._tree_without(int(part))
-            if tree is None:
-                continue
             rows = np.flatnonzero(own == part)
-            distance, nearest = tree.query(self.V[loop[rows]], distance_upper_bound=tolerance)
-            found = np.isfinite(distance)
-            chosen = keep[nearest[found]]
-            partner[rows[found]] = self.owner[chosen]
-            param[rows[found]] = self.param[chosen]
+            chosen = self._nearest_of_others(self.V[loop[rows]], int(part), tolerance)
+            found = chosen >= 0
+            partner[rows[found]] = self.owner[chosen[found]]
+            param[rows[found]] = self.param[chosen[found]]
         return partner, param
+
+    def _nearest_of_others(self, points, part, tolerance):
+        """Per point, the nearest sample of another part within `tolerance` (its index), or -1.
+
+        From one tree of all samples, asked for every sample within reach:
+        a tree per part without its own samples cost more (a fill in many
+        parts built hundreds of them).
+        """
+        tree, valid = self._tree()
+        chosen = np.full(len(points), -1)
+        if tree is None or len(points) == 0:
+            return chosen
+        near = tree.query_ball_point(points, tolerance)
+        row = np.repeat(np.arange(len(points)), [len(n) for n in near])
+        sample = valid[np.concatenate([np.asarray(n, dtype=np.int64) for n in near])]
+        other = self.sample_part[sample] != part
+        row, sample = row[other], sample[other]
+        squared = ((self.points[sample] - points[row]) ** 2).sum(axis=1)
+        # Per point (row) the sample of least distance: the first of its rows in this order.
+        order = np.lexsort((squared, row))
+        row, sample = row[order], sample[order]
+        first = np.r_[True, row[1:] != row[:-1]] if len(row) else np.zeros(0, dtype=bool)
+        chosen[row[first]] = sample[first]
+        return chosen
 
 
 def _zip(a, b, position):
