@@ -38,6 +38,7 @@ import os
 import platform
 import sys
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -111,10 +112,49 @@ def detected_axis(pot, seed):
 def run_case(pot, level, seed, n_points, detect=True):
     broken = DAMAGE[level][1](pot, seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
+    return score_repairs(reference, broken, seed, detect)
+
+
+def _failure(err):
+    """One line for a failed stage: the error's type, first line and where it was raised."""
+    where = traceback.extract_tb(err.__traceback__)[-1]
+    lines = str(err).splitlines()
+    return (f"{type(err).__name__}: {lines[0] if lines else ''} "
+            f"({Path(where.filename).name}:{where.lineno})")
+
+
+def score_repairs(reference, broken, seed, detect=True):
+    """Repair `broken` in every mode and score each against the intact `reference` (eq. 6).
+
+    Parameters
+    ----------
+    reference : CompletionReference
+        Occupancy of the intact pot.
+    broken : Pot
+        The damaged pot (its `axis` is the true one, used with ``detect=False``
+        and to measure the detected axis's error).
+    seed : int
+        Seed of the detection and of every repair.
+    detect : bool
+        Repair about the axis and support `detect_axis` finds on `broken`
+        (True), or about the true axis and its symmetric support.
+
+    Returns
+    -------
+    dict
+        The row: ``e_input``, per mode ``e_<mode>``, ``e_stitched_<mode>``,
+        ``watertight_<mode>``, ``stitched_<mode>``, ``t_<mode>``,
+        ``t_stitch_<mode>``, ``error_<mode>`` (a failed repair: it then
+        scores its input), and the auto repair's missing piece.
+    """
     row = {"vertices": len(broken.V), "e_input": reference.score(broken.V, broken.F),
            "input_closed": is_closed_manifold(broken.F)}
     if detect:
-        axis, mask = detected_axis(broken, seed)
+        try:
+            axis, mask = detected_axis(broken, seed)
+        except Exception as err:  # a failing detection is a result, not a crash
+            row["error_detect"] = _failure(err)
+            axis = None
         if axis is None:
             # No axis: nothing is repaired, so each mode scores what the input scores.
             row.update({f"e_{m}": row["e_input"] for m in MODES})
@@ -126,22 +166,34 @@ def run_case(pot, level, seed, n_points, detect=True):
         row["axis_error"] = axis.angle_to(broken.axis)
     else:
         axis, mask = broken.axis, support_of(broken)
-    repairer = Repairer(broken.V, broken.F, axis, mask)
+    try:
+        repairer = Repairer(broken.V, broken.F, axis, mask)
+    except Exception as err:
+        repairer, refused = None, _failure(err)
     for mode in MODES:
         t0 = time.perf_counter()
         try:
+            if repairer is None:
+                raise ValueError(refused)
             result = repairer.run(mode=mode, rng=seed, want_piece=mode == "auto", stitch="auto")
+            t_repair = time.perf_counter() - t0
+            # Scored inside: a repair with non-finite output fails here, as a repair failure.
+            e_repair = reference.score(*result.repaired)
+            stitched = result.stitched or result.repaired
+            e_stitched = reference.score(*stitched)
         except Exception as err:  # a failing repair is a result, not a crash of the benchmark
-            row[f"error_{mode}"] = f"{type(err).__name__}: {err}"
+            row[f"error_{mode}"] = _failure(err)
             row[f"e_{mode}"], row[f"t_{mode}"] = row["e_input"], float("nan")
             row[f"e_stitched_{mode}"], row[f"watertight_{mode}"] = row["e_input"], False
             continue
-        row[f"t_{mode}"] = time.perf_counter() - t0
-        row[f"e_{mode}"] = reference.score(*result.repaired)
-        stitched = result.stitched or result.repaired
-        row[f"e_stitched_{mode}"] = reference.score(*stitched)
+        row[f"t_{mode}"], row[f"e_{mode}"], row[f"e_stitched_{mode}"] = \
+            t_repair, e_repair, e_stitched
+        row[f"stitched_{mode}"] = result.stitched is not None
         row[f"watertight_{mode}"] = is_closed_manifold(stitched[1])
         row[f"t_stitch_{mode}"] = result.timings.get("stitch", float("nan"))
+        if result.stitched is None:
+            row[f"why_not_stitched_{mode}"] = next(
+                (n for n in result.notes if n.startswith("not stitched")), "")
         if mode == "auto":
             # Stitched, the piece is made with the stitching (in its seconds).
             row["t_piece"] = result.timings.get("piece", float("nan"))

@@ -57,6 +57,31 @@ def _surface(occupied, axes, voxel):
     return V, np.ascontiguousarray(F)
 
 
+def _surface_samples(V, F, voxel):
+    """Points on the triangles of (V, F), at least one in every voxel they cross.
+
+    Vertices, centroids and edge midpoints do for triangles up to two voxels
+    long; a longer one (a coarse scan's triangle across a thin wall) is
+    sampled on a barycentric grid of about a voxel, or the band of voxels
+    evaluated one by one would have gaps through which inside and outside
+    join. Returns (k, 3) float.
+    """
+    samples = [V, V[F].mean(axis=1), 0.5 * (V[F[:, 0]] + V[F[:, 1]]),
+               0.5 * (V[F[:, 1]] + V[F[:, 2]]), 0.5 * (V[F[:, 2]] + V[F[:, 0]])]
+    A, B, C = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    longest = np.sqrt(np.max([((B - A) ** 2).sum(1), ((C - B) ** 2).sum(1),
+                              ((A - C) ** 2).sum(1)], axis=0))
+    steps = np.ceil(longest / voxel).astype(np.int64)
+    for n in np.unique(steps[longest > 2 * voxel]):
+        i, j = np.triu_indices(n + 1)  # j >= i: weights (j - i, i) / n with a sum <= 1
+        u, w = (j - i) / n, i / n
+        chosen = steps == n
+        a = A[chosen, None, :]
+        samples.append((a + u[None, :, None] * (B[chosen, None, :] - a)
+                        + w[None, :, None] * (C[chosen, None, :] - a)).reshape(-1, 3))
+    return np.vstack(samples)
+
+
 def _occupancy_grid(V, F, axes, band=3):
     """Inside of (V, F) by winding number on the grid `axes`, evaluated where it matters.
 
@@ -69,9 +94,7 @@ def _occupancy_grid(V, F, axes, band=3):
     counts = tuple(len(a) for a in axes)
     origin = np.array([a[0] for a in axes])
     voxel = float(axes[0][1] - axes[0][0])
-    # Surface samples at least every voxel: vertices, centroids and edge midpoints.
-    samples = np.vstack([V, V[F].mean(axis=1), 0.5 * (V[F[:, 0]] + V[F[:, 1]]),
-                         0.5 * (V[F[:, 1]] + V[F[:, 2]]), 0.5 * (V[F[:, 2]] + V[F[:, 0]])])
+    samples = _surface_samples(V, F, voxel)
     ijk = np.clip(np.rint((samples - origin) / voxel).astype(np.int64), 0,
                   np.array(counts) - 1)
     near = np.zeros(counts, dtype=bool)
@@ -651,6 +674,12 @@ def _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note, progress):
     return (SV, SF), piece, "voxel", [route_note]
 
 
+def _capped_voxel(voxel, points):
+    """`voxel`, grown if need be so that the box of `points` (k, 3) holds at most MAX_VOXELS."""
+    volume = float(np.prod(np.ptp(points, axis=0) + 8 * voxel))
+    return max(float(voxel), (volume / MAX_VOXELS) ** (1.0 / 3.0))
+
+
 def _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress):
     """The bridge route, with notes on what stayed open."""
     report(progress, 0.1, "stitching: bridging the fill's border to the break's")
@@ -744,15 +773,15 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
         return _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress)
     if voxel is None:
         voxel = default_voxel(V, F)
-    # Never more voxels than MAX_VOXELS over the box.
-    volume = float(np.prod(np.ptp(np.vstack([V, fill_V]), axis=0) + 8 * voxel))
-    voxel = max(float(voxel), (volume / MAX_VOXELS) ** (1.0 / 3.0))
     if closed:
-        done = _stitch_boolean(V, F, fill_V, fill_F, voxel, progress)
+        # The boolean route grids the fill's box only: capped by the whole vessel's box,
+        # the voxel outgrew a thin wall and the union lost every voxel of the fill.
+        done = _stitch_boolean(V, F, fill_V, fill_F, _capped_voxel(voxel, fill_V), progress)
         if not isinstance(done, str):
             return (*done[:3], pinhole_notes + done[3])
         route_note = done
-    else:
+    voxel = _capped_voxel(voxel, np.vstack([V, fill_V]))
+    if not closed:
         route_note = ("the original is not edge-manifold: stitched on voxels of "
                       f"{voxel:.4g}")
     stitched, piece, route, notes = _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note,

@@ -174,6 +174,12 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
         notes.append(f"dropped {len(F) - len(first)} duplicate faces")
         F = F[np.sort(first)]
 
+    fins = fin_faces(F, len(V))
+    if fins.any():
+        notes.append(f"dropped {int(fins.sum())} fin faces (a triangle hanging by one edge "
+                     "from the surface, making that edge non-manifold)")
+        F = F[~fins]
+
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
     if not used.all():
@@ -206,6 +212,33 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
         notes.append(f"the mesh has {n_components} separate parts; all are analysed together")
     assert len(vertex_map) == n_input
     return CleanMesh(V=V, F=F, vertex_map=vertex_map, n_components=int(n_components), notes=notes)
+
+
+def fin_faces(F, n_vertices):
+    """Faces whose other two edges are free while one edge has more than two faces.
+
+    Such a fin (left on real scans by merging a seam's vertices) encloses
+    nothing and makes an otherwise closed scan non-manifold, so that it is
+    neither closed nor stitched. Checked only where libigl finds the mesh
+    not edge-manifold.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+    n_vertices : int
+
+    Returns
+    -------
+    (m,) bool
+    """
+    fins = np.zeros(len(F), dtype=bool)
+    if len(F) == 0 or igl.is_edge_manifold(np.asarray(F, dtype=np.int64))[0]:
+        return fins
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    _, index, counts = np.unique(_row_keys(edges, n_vertices), return_inverse=True,
+                                 return_counts=True)
+    faces_on_edge = counts[index.ravel()].reshape(3, -1).T  # (m, 3): per face, per edge
+    return ((faces_on_edge == 1).sum(axis=1) == 2) & (faces_on_edge > 2).any(axis=1)
 
 
 def degenerate_faces(V, F, *, height=DEGENERATE_HEIGHT):

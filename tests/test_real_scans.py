@@ -133,3 +133,56 @@ def test_flower_pot_decimated_to_1500_vertices_posed():
                           handle=np.zeros(len(V), dtype=bool)), rng=3)
     assert 1400 <= len(pot.V) <= 1600
     assert_axis_close(detect_axis(pot.V, pot.F, rng=0).axis, pot.axis, pot.V)
+
+
+def test_a_fractured_thin_walled_scan_keeps_its_fill_when_stitched_exactly():
+    """A coarse real scan whose wall is thinner than its edges (container_sb9: edges 0.027,
+    wall 0.006 of the diagonal), one fragment broken out exactly, with the intact scan's own
+    missing surface as the fill: the exact union must enclose what original and fill enclose
+    side by side. It used to enclose only the original (the voxel was sized for the whole
+    vessel's box and the band of voxels evaluated one by one had gaps between the samples
+    of long triangles)."""
+    from core.completion import CompletionReference
+    from core.frame import UnitFrame
+    from core.stitch import is_closed_manifold, stitch_fill
+    from devtools.synthetic import fracture_pot
+
+    intact = scan("container_sb9")
+    intact = Pot(V=UnitFrame(intact.V, intact.F).to_unit(intact.V), F=intact.F,
+                 axis=intact.axis, handle=intact.handle)
+    broken = fracture_pot(intact, 1, 0.12, rng=4)
+    assert is_closed_manifold(broken.F)
+    # The fill: the intact scan's triangles that the broken scan no longer has.
+    gone = igl.point_mesh_squared_distance(intact.V[intact.F].mean(axis=1), broken.V,
+                                           broken.F)[0] > 1e-8
+    used, fill_F = np.unique(intact.F[gone], return_inverse=True)
+    fill_V, fill_F = intact.V[used], fill_F.reshape(-1, 3)
+    reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=0)
+    e_input = reference.score(broken.V, broken.F)
+    e_side_by_side = reference.score(np.vstack([broken.V, fill_V]),
+                                     np.vstack([broken.F, fill_F + len(broken.V)]))
+    assert e_side_by_side > e_input + 0.04
+    (SV, SF), _, route, _ = stitch_fill(broken.V, broken.F, fill_V, fill_F, voxel=0.002,
+                                        want_piece=False)
+    assert route == "boolean" and is_closed_manifold(SF)
+    e_stitched = reference.score(SV, SF)
+    assert e_stitched - e_input > 0.8 * (e_side_by_side - e_input), (e_input, e_stitched)
+
+
+def test_every_scan_is_a_closed_solid_once_its_fins_are_dropped():
+    """13 of the scans carry one fin (a sliver hanging by one edge, left by merging a seam),
+    which made them non-manifold, so that a repair left its fill beside them unstitched.
+    Cleaning drops the fin and nothing else."""
+    from core.stitch import is_closed_manifold
+    from core.validate import validate_mesh
+
+    with_fin = 0
+    for record in index()["scans"]:
+        V, F = igl.read_triangle_mesh(str(DATA / record["file"]))
+        clean = validate_mesh(V, F)
+        assert is_closed_manifold(clean.F), record["file"]
+        if not is_closed_manifold(F):
+            with_fin += 1
+            assert len(clean.F) == len(F) - 1, record["file"]
+            assert any("fin" in note for note in clean.notes)
+    assert with_fin == 13
