@@ -102,8 +102,9 @@ def run(records, damages, seed, n_points, progress=print):
         solid = Pot(V=clean.V, F=clean.F, axis=scan.axis,
                     handle=np.zeros(len(clean.V), dtype=bool), name=scan.name)
         reference = None
-        for di, damage in enumerate(damages):
-            case_seed = 1000 * seed + 10 * si + di + 1
+        for damage in damages:
+            # The same case whichever damages run with it.
+            case_seed = 1000 * seed + 10 * si + list(DAMAGE).index(damage) + 1
             if damage == "fractured" and not is_closed_manifold(solid.F):
                 skipped.append((record["file"], damage, "the scan is not a closed solid"))
                 continue
