@@ -132,7 +132,7 @@ def detected_axis(pot, seed):
 def run_case(pot, level, seed, n_points, detect=True, complete_base=None):
     broken = DAMAGE[level][1](pot, seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
-    return score_repairs(reference, broken, seed, detect)
+    return score_repairs(reference, broken, seed, detect, complete_base)
 
 
 def _failure(err):
@@ -143,7 +143,7 @@ def _failure(err):
             f"({Path(where.filename).name}:{where.lineno})")
 
 
-def score_repairs(reference, broken, seed, detect=True):
+def score_repairs(reference, broken, seed, detect=True, complete_base=None):
     """Repair `broken` in every mode and score each against the intact `reference` (eq. 6).
 
     Parameters
@@ -158,6 +158,8 @@ def score_repairs(reference, broken, seed, detect=True):
     detect : bool
         Repair about the axis and support `detect_axis` finds on `broken`
         (True), or about the true axis and its symmetric support.
+    complete_base : bool or None
+        ``complete_base`` for the modes with a profile; None keeps their default.
 
     Returns
     -------
