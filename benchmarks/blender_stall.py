@@ -23,8 +23,6 @@ Run from the repository root::
 from __future__ import annotations
 
 import argparse
-import atexit
-import importlib.util
 import sys
 import time
 from pathlib import Path
@@ -33,23 +31,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "blender"))
 
-from benchmarks.common import machine, write_result  # noqa: E402
+from benchmarks.common import load_addon, machine, write_result  # noqa: E402
 
 STALL_GOAL = 0.1  # seconds
 ESC_GOAL = 0.5  # seconds
 TICK = 0.01  # seconds between polls of the run
-
-
-def load_addon():
-    """Register the add-on from the source tree under a private package name."""
-    spec = importlib.util.spec_from_file_location(
-        "axisym_bench", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
-    package = importlib.util.module_from_spec(spec)
-    sys.modules["axisym_bench"] = package
-    spec.loader.exec_module(package)
-    package.register()
-    atexit.register(package.unregister)  # a bpy process with classes registered hangs
-    return package
 
 
 def make_scan(bpy, faces, seed):
@@ -149,7 +135,7 @@ def main(argv=None):
 
     import bpy
 
-    load_addon()
+    load_addon("axisym_bench", unregister_at_exit=True)
     repair_settings = {"mode": "REVOLVE", "make_repaired": True, "make_piece": True}
     rows = []
     for faces in [int(f) for f in args.faces.split(",")]:

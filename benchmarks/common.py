@@ -7,6 +7,8 @@ and re-measured.
 
 from __future__ import annotations
 
+import atexit
+import importlib.util
 import os
 import platform
 import sys
@@ -48,6 +50,36 @@ def command(script, argv=None):
     """
     args = sys.argv[1:] if argv is None else list(argv)
     return " ".join(["python", f"benchmarks/{script}", *args])
+
+
+def load_addon(package_name="axisym", *, unregister_at_exit=False):
+    """Import the extension from this source tree under `package_name` and register it.
+
+    For scripts run inside Blender (renders, the stall benchmark).
+
+    Parameters
+    ----------
+    package_name : str
+        The name the package is imported as (its modules are then
+        ``package_name.axisym_addon...``).
+    unregister_at_exit : bool
+        Unregister when the process ends (a bpy process with classes still
+        registered hangs at exit); otherwise the caller unregisters.
+
+    Returns
+    -------
+    module
+        The registered package.
+    """
+    spec = importlib.util.spec_from_file_location(
+        package_name, ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
+    package = importlib.util.module_from_spec(spec)
+    sys.modules[package_name] = package
+    spec.loader.exec_module(package)
+    package.register()
+    if unregister_at_exit:
+        atexit.register(package.unregister)
+    return package
 
 
 def median_time(repeats, function, *args, **kwargs):

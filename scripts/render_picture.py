@@ -9,7 +9,6 @@ Usage: python scripts/render_picture.py [--output docs/detect.png] [--samples 48
 """
 
 import argparse
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -21,18 +20,8 @@ from mathutils import Matrix, Vector
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the generator, imported as core (this script is not shipped)
 
+from benchmarks.common import load_addon  # noqa: E402
 from devtools.synthetic import break_pot, make_pot  # noqa: E402
-
-
-def load_addon():
-    """Import the extension package from the source tree and register it."""
-    spec = importlib.util.spec_from_file_location(
-        "axisym", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["axisym"] = module
-    spec.loader.exec_module(module)
-    module.register()
-    return module
 
 
 def add_pot(seed):
