@@ -4,7 +4,8 @@ Every mode's fill is checked before a repair returns (`core.repair`): a fill
 triangle is dropped if it runs through the surviving wall, lies outside the
 vessel's envelope (the profile's section grown by the wall thickness), or
 doubles fill that is already kept. What survives only adds surface where the
-input has none, consistent with its profile.
+input has none, consistent with its profile. A stitched mesh is judged
+against the original with its fill beside it (`stitch_shortfall`).
 """
 
 from __future__ import annotations
@@ -195,37 +196,69 @@ def describe_failures(counts, what):
     return f"never-worse check dropped {what} triangles: " + ", ".join(parts)
 
 
-def enclosure_lost(original, repaired, joined, *, n_points=40_000, rng=0):
-    """Share of what the original encloses that `joined` loses beyond `repaired`.
+def stitch_shortfall(original, repaired, joined, *, n_points=40_000, rng=0):
+    """How much of what the fill wins over the original a stitched mesh gives up.
 
-    The never-worse test of a stitched mesh: joining the fill to the break must
-    not leave outside what the original and its fill side by side enclose (a
-    bridge that reverses or opens part of the wall does). Occupancy is the
-    generalised winding number (`core.meshutil.occupancy`) at uniform points of
-    the original's bounding box.
+    The repaired mesh (the original with its fill beside it) stands in for
+    the intact vessel: the original differs from it by what the fill adds,
+    the stitched mesh should differ from it by little. The shortfall is the
+    volume where the stitched mesh and the repaired one disagree over the
+    volume where the original and the repaired one do: 0 for a stitched mesh
+    that encloses just what the repaired one does, 1 for one no closer to it
+    than the original (it undoes the whole repair). Occupancy is the
+    generalised winding number (`core.meshutil.occupancy`), sampled in the
+    box of the stitched mesh's new triangles and the fill, where the meshes
+    differ, and more sparsely (a quarter of the points) in the box of all
+    three, for differences far from the break.
 
     Parameters
     ----------
     original, repaired, joined : tuple of (n, 3) float and (m, 3) int
-        The original, the original with its fill, and the stitched mesh.
+        The original, the original followed by its fill, and the stitched
+        mesh (the original's vertices first, as `core.stitch` returns it).
     n_points : int
-        Points drawn in the original's bounding box.
+        Points drawn near the new triangles (a quarter as many in the whole box).
     rng : None, int or numpy.random.Generator
         Seed for the points.
 
     Returns
     -------
-    float
-        In [0, 1]; 0 when the original encloses nothing at the points.
+    shortfall : float
+        At least 0; above 1 when the stitched mesh is farther from the
+        repaired one than the original is (0 when all three agree).
+    shares : dict of str to float
+        Volumes as shares of what the original encloses: "fill gain" (where
+        the original and the repaired mesh disagree), "lost original",
+        "lost fill" (enclosed by the repaired mesh, not the stitched one) and
+        "added" (enclosed by the stitched mesh, not the repaired one).
     """
     rng = np.random.default_rng(rng)
-    V = np.asarray(original[0], dtype=float)
-    lo, hi = V.min(axis=0), V.max(axis=0)
-    P = lo + rng.random((int(n_points), 3)) * (hi - lo)
-    inside = occupancy(*original, P)
-    if not inside.any():
-        return 0.0
-    P = P[inside]
-    lost_joined = np.count_nonzero(~occupancy(*joined, P))
-    lost_repaired = np.count_nonzero(~occupancy(*repaired, P))
-    return max(0, lost_joined - lost_repaired) / len(P)
+    n = len(original[0])
+    new = [np.asarray(repaired[0])[n:]]
+    JF = np.asarray(joined[1], dtype=np.int64)
+    new.append(np.asarray(joined[0])[JF[(JF >= n).any(axis=1)].ravel()])
+    new = np.vstack(new)
+    every = np.vstack([original[0], repaired[0], joined[0]])
+    lo, hi = every.min(axis=0), every.max(axis=0)
+    P = lo + rng.random((max(int(n_points) // 4, 1), 3)) * (hi - lo)
+    weight = np.full(len(P), np.prod(hi - lo) / len(P))
+    if len(new):
+        margin = 0.02 * float(np.linalg.norm(hi - lo))
+        near_lo, near_hi = np.maximum(new.min(axis=0) - margin, lo), np.minimum(
+            new.max(axis=0) + margin, hi)
+        outside = ~((P >= near_lo) & (P <= near_hi)).all(axis=1)
+        near = near_lo + rng.random((int(n_points), 3)) * (near_hi - near_lo)
+        P = np.vstack([P[outside], near])
+        weight = np.r_[weight[outside], np.full(len(near), np.prod(near_hi - near_lo) / len(near))]
+    in_o, in_r, in_j = (occupancy(*mesh, P) for mesh in (original, repaired, joined))
+    volume = float(weight[in_o].sum())
+
+    def share(mask):
+        return float(weight[mask].sum()) / volume if volume > 0 else 0.0
+
+    shares = {"fill gain": share(in_o != in_r), "lost original": share(in_o & in_r & ~in_j),
+              "lost fill": share(~in_o & in_r & ~in_j), "added": share(in_j & ~in_r)}
+    disagree = share(in_j != in_r)
+    if shares["fill gain"] <= 0:
+        return (0.0 if disagree <= 0 else float("inf")), shares
+    return disagree / shares["fill gain"], shares

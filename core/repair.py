@@ -13,7 +13,9 @@ generator axis and the mask of its axially symmetric region):
 
 Every fill passes the never-worse check (`core.fill_check`) before it is
 returned: what runs through the surviving wall, leaves the vessel's envelope,
-doubles other fill or lies where the profile is only a guess is dropped.
+doubles other fill or lies where the profile is only a guess is dropped; a
+stitched mesh joined by bridging is returned only if it keeps what the fill
+adds (`core.fill_check.stitch_shortfall`).
 Optionally the missing piece alone, as a watertight solid for 3D printing
 (`core.piece.missing_piece`), and the profile for a drawing.
 """
@@ -26,7 +28,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from .axis import Axis
-from .fill_check import check_fill, describe_failures, drop_small_parts, enclosure_lost
+from .fill_check import check_fill, describe_failures, drop_small_parts, stitch_shortfall
 from .frame import UnitFrame
 from .meshutil import support_on_clean
 from .piece import missing_piece
@@ -36,13 +38,14 @@ from .repair_auto import repair_auto
 from .repair_revolve import repair_revolve
 from .repair_rotate import repair_rotate
 from .repair_settings import SETTINGS, option_names, resolve_settings
-from .stitch import is_edge_manifold, stitch_fill
+from .stitch import bridge_piece, is_edge_manifold, stitch_fill
 from .validate import validate_mesh, validate_points
 
 MODES = ("auto", "rotate", "revolve")
-# Share of what the original encloses that a bridged mesh may lose beyond the original
-# with its fill beside it (sampling noise of `enclosure_lost` is well below it).
-STITCH_LOSS_LIMIT = 0.02
+# Share of what the fill wins over the original that a bridged mesh may give up
+# (`core.fill_check.stitch_shortfall`): beyond it the original with its fill beside it is
+# the better result.
+STITCH_SHORTFALL_LIMIT = 0.1
 _MODE_FUNCTIONS = {"auto": repair_auto, "rotate": repair_rotate, "revolve": repair_revolve}
 
 
@@ -277,27 +280,51 @@ class Repairer:
         made.timings["check"] = time.perf_counter() - t
 
     def _stitch(self, made, want_piece, progress):
-        """Original and fill joined into one closed solid (`core.stitch`), in place."""
+        """Original and fill joined into one mesh (`core.stitch`), in place.
+
+        A bridged mesh is returned only if it gives up at most
+        `STITCH_SHORTFALL_LIMIT` of what the fill wins over the original
+        (`core.fill_check.stitch_shortfall`); otherwise the fill stays beside
+        the original, with a note. The check comes before the bridged mesh's
+        missing piece, which is then made from the original with its fill.
+        """
         t = time.perf_counter()
         voxel = None if made.profile is None else made.profile.wall_thickness / 5.0
-        made.stitched, piece, route, stitch_notes = stitch_fill(
-            self.clean.V, self.clean.F, *made.fill, voxel=voxel, want_piece=want_piece,
-            progress=progress)
+        stop = 0.6 if want_piece else 1.0
+        # The bridge route's piece waits for the check; the other routes make theirs anyway.
+        stitched, piece, route, stitch_notes = stitch_fill(
+            self.clean.V, self.clean.F, *made.fill, voxel=voxel, want_piece=False,
+            progress=sub_progress(progress, 0.0, stop))
         made.timings["stitch"] = time.perf_counter() - t
-        lost = 0.0
+        rest = sub_progress(progress, stop, 1.0)
         if route == "bridge":
-            lost = enclosure_lost((self.clean.V, self.clean.F), made.repaired, made.stitched)
-        if lost > STITCH_LOSS_LIMIT:
-            # Never worse than the input: a bridged mesh that leaves part of the wall
-            # outside is not returned; the fill stays beside the original.
-            made.stitched = None
-            made.notes.append(f"not stitched: bridging would have left {lost:.0%} of what the "
-                              "original encloses outside; the fill is returned beside it")
-            if want_piece:
-                self._piece(made, progress)
-            return
+            refusal = self._stitch_refusal(made, stitched)
+            if refusal:
+                made.notes.append(refusal)
+                if want_piece:
+                    self._piece(made, rest)
+                return
+        made.stitched = stitched
         made.notes += stitch_notes
+        if want_piece and route == "bridge":
+            t = time.perf_counter()
+            piece = bridge_piece(self.clean.V, self.clean.F, *made.fill, stitched, progress=rest)
+            made.timings["piece"] = time.perf_counter() - t
         made.piece = piece if want_piece else None
+
+    def _stitch_refusal(self, made, stitched):
+        """Why a bridged mesh is not returned (the never-worse rule), or None if it is."""
+        t = time.perf_counter()
+        shortfall, shares = stitch_shortfall((self.clean.V, self.clean.F), made.repaired,
+                                             stitched)
+        made.timings["stitch check"] = time.perf_counter() - t
+        if shortfall <= STITCH_SHORTFALL_LIMIT:
+            return None
+        return (f"not stitched: the bridged mesh would differ from the original with its fill "
+                f"beside it by {shortfall:.0%} of what the fill adds (it would lose "
+                f"{shares['lost original']:.1%} of the original's volume from the original and "
+                f"{shares['lost fill']:.1%} from the fill, and enclose {shares['added']:.1%} "
+                "more); the fill is returned beside the original")
 
     def _piece(self, made, progress):
         """The completed solid minus the original, as a printable solid, in place."""

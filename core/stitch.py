@@ -362,9 +362,11 @@ def _bridge_run(border, index, first, length, partner, param):
     Va, Vb = border.V[loop[a_idx]], border.V[other[b_idx]]
     length_a = np.linalg.norm(np.diff(Va, axis=0), axis=1).sum()
     length_b = np.linalg.norm(np.diff(Vb, axis=0), axis=1).sum()
-    # A partner arc far longer or shorter than the run runs the wrong way round.
+    # A partner arc far longer or shorter than the run runs the wrong way round; a whole
+    # loop zipped to a far longer one (a small fill part to the whole break) is a lid of
+    # long triangles across the hole.
     ratio = (length_b + 1e-12) / (length_a + 1e-12)
-    if not (whole and partner != index) and not 0.4 <= ratio <= 2.5:
+    if not 0.4 <= ratio <= 2.5:
         return None
     border.claimed[index][a_idx[:-1]] = True
     border.claimed[partner][edges_b] = True
@@ -672,13 +674,40 @@ def _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress):
     piece = _EMPTY
     if want_piece:
         report(progress, 0.6, "stitching: the missing piece")
-        # The voxel is that of the original with its fill side by side: read on the bridged
-        # mesh, whose bridges the thickness estimate takes for thin walls, it came out about
-        # half as large and the piece cost 8 times as much for the same shape.
-        voxel = piece_voxel(np.vstack([V, fill_V]), np.vstack([F, np.asarray(fill_F) + len(V)]))
-        piece = missing_piece(SV, SF, V, F, voxel=voxel,
-                              progress=sub_progress(progress, 0.6, 1.0))
+        piece = bridge_piece(V, F, fill_V, fill_F, (SV, SF),
+                             progress=sub_progress(progress, 0.6, 1.0))
     return (SV, SF), piece, "bridge", notes
+
+
+def bridge_piece(V, F, fill_V, fill_F, stitched, *, progress=None):
+    """The missing piece of a bridged mesh: what it encloses beyond the original, on voxels.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices of the original.
+    F : (m, 3) int
+        Its triangles.
+    fill_V : (k, 3) float
+        Vertices of the fill bridged to it.
+    fill_F : (l, 3) int
+        Its triangles.
+    stitched : tuple of (p, 3) float and (q, 3) int
+        The bridged mesh (`bridge_fill`).
+    progress : callable, optional
+        ``progress(fraction, message)``.
+
+    Returns
+    -------
+    V : (a, 3) float
+    F : (b, 3) int
+        A closed, outward-oriented solid (empty arrays if nothing is added).
+    """
+    # The voxel is that of the original with its fill side by side: read on the bridged
+    # mesh, whose bridges the thickness estimate takes for thin walls, it came out about
+    # half as large and the piece cost 8 times as much for the same shape.
+    voxel = piece_voxel(np.vstack([V, fill_V]), np.vstack([F, np.asarray(fill_F) + len(V)]))
+    return missing_piece(*stitched, V, F, voxel=voxel, progress=progress)
 
 
 def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=None):
@@ -698,7 +727,9 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
         Voxel edge length of the boolean and voxel routes (default:
         `default_voxel` of the original).
     want_piece : bool
-        Also make the missing piece (the bridge route's costs a voxel pass).
+        Also make the bridge route's missing piece (a voxel pass of its own;
+        `bridge_piece` makes it later). The other routes make theirs with the
+        stitching and return it either way.
     progress : callable, optional
         ``progress(fraction, message)``.
 
@@ -711,7 +742,8 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
     piece : tuple of (a, 3) float and (b, 3) int
         What the stitched solid adds to the original (the missing piece):
         the exact difference on the boolean route, a voxel solid otherwise
-        (empty arrays if nothing is added or it was not asked for).
+        (empty arrays if nothing is added, or on the bridge route if it was
+        not asked for).
     route : str
         "boolean" (closed manifold original), "bridge" (open, edge-manifold)
         or "voxel" (not edge-manifold, or the boolean failed).
@@ -757,4 +789,4 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
                       f"{voxel:.4g}")
     stitched, piece, route, notes = _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note,
                                                   progress)
-    return stitched, piece if want_piece else _EMPTY, route, pinhole_notes + notes
+    return stitched, piece, route, pinhole_notes + notes

@@ -5,10 +5,10 @@ import igl
 import manifold3d
 import numpy as np
 import pytest
-from helpers import sphere_mesh
 
+import core.repair
 from core.completion import CompletionReference
-from core.fill_check import enclosure_lost
+from core.fill_check import stitch_shortfall
 from core.meshutil import signed_volume
 from core.repair import repair
 from core.stitch import (
@@ -183,11 +183,86 @@ def test_a_non_manifold_original_is_stitched_on_voxels_only_when_asked():
     assert any("not edge-manifold" in note for note in notes)
 
 
-def test_enclosure_lost_flags_a_join_that_leaves_the_wall_outside():
-    V, F = sphere_mesh(3)
-    sphere = (V, F)
-    assert enclosure_lost(sphere, sphere, sphere) == 0.0
-    # A join that turns the surface inside out leaves everything it enclosed outside.
-    assert enclosure_lost(sphere, sphere, (V, F[:, ::-1])) > 0.99
-    # Losing what the repaired mesh already lost does not count against the join.
-    assert enclosure_lost(sphere, (V, F[:, ::-1]), (V, F[:, ::-1])) == 0.0
+def _box(lo, hi):
+    """A closed, outward box from corner `lo` to corner `hi`."""
+    solid = manifold3d.Manifold.cube(np.subtract(hi, lo).tolist()).translate(list(lo))
+    return _from_manifold(solid)
+
+
+def _joined(*meshes):
+    V = np.vstack([m[0] for m in meshes])
+    offsets = np.cumsum([0] + [len(m[0]) for m in meshes[:-1]])
+    return V, np.vstack([m[1] + k for m, k in zip(meshes, offsets, strict=True)])
+
+
+def test_stitch_shortfall_weighs_what_a_join_loses_against_what_the_fill_adds():
+    original = _box([0, 0, 0], [1, 1, 1])
+    fill = _box([1, 0, 0], [1.5, 1, 1])  # adds half the original's volume
+    repaired = _joined(original, fill)
+    assert stitch_shortfall(original, repaired, repaired) == (0.0, pytest.approx(
+        {"fill gain": 0.5, "lost original": 0.0, "lost fill": 0.0, "added": 0.0}, abs=0.01))
+    # A join that drops the fill gives up all it wins; one that drops half, half of it.
+    assert stitch_shortfall(original, repaired, original)[0] == pytest.approx(1.0)
+    half_fill = _joined(original, _box([1, 0, 0], [1.25, 1, 1]))
+    assert stitch_shortfall(original, repaired, half_fill)[0] == pytest.approx(0.5, abs=0.03)
+    # A join that turns a tenth of the original inside out gives up a fifth of the gain
+    # (a tenth of the original is a fifth of what the fill adds).
+    tenth = _box([0, 0, 0], [0.1, 1, 1])
+    rest = _box([0.1, 0, 0], [1, 1, 1])
+    turned = _joined((tenth[0], tenth[1][:, ::-1]), rest, fill)
+    shortfall, shares = stitch_shortfall(original, repaired, turned)
+    assert shares["lost original"] == pytest.approx(0.1, abs=0.01)
+    assert shortfall == pytest.approx(0.2, abs=0.03)
+
+
+@pytest.fixture(scope="module")
+def open_break():
+    """A jar with a chunk knocked out, the break left open, and its support."""
+    intact = synthetic.make_pot("jar", rng=1, n_vertices=6000)
+    broken = synthetic.break_pot(intact, 1, 0.15, rng=2)
+    mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
+    return broken, mask
+
+
+def test_a_bridged_mesh_that_loses_some_of_the_original_is_not_returned(open_break,
+                                                                         monkeypatch):
+    broken, mask = open_break
+    real_stitch_fill = core.repair.stitch_fill
+    bad = {}
+
+    def stitch_turning_the_wall_inside_out(V, F, *args, **kwargs):
+        """The real bridged mesh with the wall along the break turned inside out, as a
+        bridge running the wrong way does: about 1 % of what the original encloses lost,
+        under the former limit of 2 %, but a quarter of what the fill adds."""
+        (SV, SF), piece, route, notes = real_stitch_fill(V, F, *args, **kwargs)
+        border = V[np.concatenate(boundary_loops(F, len(V)))]
+        diag = np.linalg.norm(np.ptp(V, axis=0))
+        near = np.min(np.linalg.norm(V[F].mean(axis=1)[:, None] - border[None], axis=2),
+                      axis=1) < 0.012 * diag
+        SF = SF.copy()
+        SF[np.flatnonzero(near)] = SF[np.flatnonzero(near), ::-1]
+        bad["mesh"] = (SV, SF)
+        return (SV, SF), piece, route, notes
+
+    monkeypatch.setattr(core.repair, "stitch_fill", stitch_turning_the_wall_inside_out)
+    result = repair(broken.V, broken.F, broken.axis, mask, stitch="auto", want_piece=True,
+                    rng=0)
+    assert "mesh" in bad  # the bridge route ran
+    assert result.stitched is None
+    assert any(note.startswith("not stitched: the bridged mesh would differ") for note in
+               result.notes)
+    # The piece is then cut from the original with its fill beside it, and is still made.
+    assert is_closed_manifold(result.piece[1])
+
+
+def test_a_small_fill_part_is_not_zipped_to_the_whole_break_around_it():
+    (V, F), (fill_V, fill_F) = _cup_with_a_window()
+    # Only a corner of the fill, all of it within reach of the window's border: zipping
+    # its whole border to the window's whole border would lay a lid of long triangles
+    # across the window.
+    theta, h = _angle_height(fill_V[fill_F].mean(axis=1))
+    corner = fill_F[(theta < 0.45) & (h < 0.38)]
+    (SV, SF), _ = bridge_fill(V, F, fill_V, corner)
+    assert igl.is_edge_manifold(SF)[0]
+    longest = np.linalg.norm(SV[SF] - SV[np.roll(SF, 1, axis=1)], axis=2).max()
+    assert longest < 6 * (2 * np.pi * R / 96), longest
