@@ -101,6 +101,27 @@ def polygon_signed_distance(points, polygon, candidates=8):
     return np.where(outside, d, -d)
 
 
+def _farther_than(points, V, F, reach):
+    """(p,) bool: each point (p, 3) farther than `reach` from the triangles (V, F).
+
+    Only the triangles that may come within `reach` of some point are
+    measured (a triangle within reach of a point has its centroid within reach
+    plus the triangle's radius of it): the decision is the same as against the
+    whole mesh, without building a tree of all its triangles.
+    """
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    corners = V[F]
+    centres = corners.mean(axis=1)
+    radius = np.sqrt(((corners - centres[:, None]) ** 2).sum(axis=-1).max())
+    near, _ = cKDTree(points).query(centres, distance_upper_bound=1.01 * (reach + radius) + 1e-12)
+    F_near = F[np.isfinite(near)]
+    if len(F_near) == 0:
+        return np.ones(len(points), dtype=bool)
+    sqr, _, _ = igl.point_mesh_squared_distance(points, V, F_near)
+    return sqr > reach**2
+
+
 def _face_normals(V, F):
     return igl.per_face_normals(V, F, np.array([0.0, 0.0, 1.0]))
 
@@ -132,7 +153,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     others : tuple of (p, 3) float and (q, 3) int, optional
         Fill kept before this one.
     edge : float, optional
-        Mean edge length of the original (default: measured).
+        Mean edge length of the original (default: measured), for the wall
+        thickness when there is no profile.
 
     Returns
     -------
@@ -144,15 +166,19 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "guessed": 0}
     if len(fill_F) == 0:
         return np.zeros(0, dtype=bool), counts
-    if edge is None:
-        edge = float(igl.avg_edge_length(original_V, original_F))
-    thickness = profile.wall_thickness if profile is not None else 2.0 * edge
+    if profile is not None:
+        thickness = profile.wall_thickness
+    else:
+        if edge is None:
+            edge = float(igl.avg_edge_length(original_V, original_F))
+        thickness = 2.0 * edge
     centroids = fill_V[fill_F].mean(axis=1)
     winding = igl.fast_winding_number(np.ascontiguousarray(original_V, dtype=float),
                                       np.ascontiguousarray(original_F, dtype=np.int64),
                                       np.ascontiguousarray(centroids))
-    sqr, _, _ = igl.point_mesh_squared_distance(centroids, original_V, original_F)
-    inside_wall = (winding > 0.5) & (sqr > (0.25 * thickness) ** 2)
+    inside_wall = winding > 0.5
+    inside_wall[inside_wall] = _farther_than(centroids[inside_wall], original_V, original_F,
+                                             0.25 * thickness)
     counts["inside wall"] = int(inside_wall.sum())
     keep = ~inside_wall
     if profile is not None:

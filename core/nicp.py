@@ -277,6 +277,37 @@ class NonRigidICP:
         self.iterations = []
         self.timings = {"setup": time.perf_counter() - t0}
 
+    def target_closest(self, P):
+        """Closest points on the target, from the tree built for the registration.
+
+        Parameters
+        ----------
+        P : (k, 3) float
+            Query points in input coordinates.
+
+        Returns
+        -------
+        sqrD : (k,) float
+            Squared distances.
+        face : (k,) int
+            Target face holding each closest point.
+        closest : (k, 3) float
+            The closest points, in input coordinates.
+        """
+        Q = (np.asarray(P, dtype=float) - self._centre) / self._scale
+        sqrD, face, closest = self._tree.squared_distance(self._TV, self._TF, Q)
+        return sqrD * self._scale**2, face, closest * self._scale + self._centre
+
+    @property
+    def target_normals(self):
+        """(q, 3) float: unit normals of the target's faces."""
+        return self._target_normals
+
+    @property
+    def target_boundary(self):
+        """(q, 3) bool, `boundary_edge_faces` of the target; None without `exclude_boundary`."""
+        return self._target_boundary
+
     def _correspondences(self, P):
         """Closest target points of `P` (n, 3) and their weights (n,) in {0, 1}."""
         sqrD, face, closest = self._tree.squared_distance(self._TV, self._TF, P)

@@ -87,11 +87,12 @@ def missing_piece(
     """
     solid = validated_mesh(solid_V, solid_F, validated)
     original = validated_mesh(original_V, original_F, validated)
+    original = _Surface(original.V, original.F)
     SV, SF = solid.V, solid.F
-    voxel, tolerance, min_volume = _piece_sizes(SV, SF, voxel, tolerance, min_volume)
+    voxel, tolerance, min_volume, thickness = _piece_sizes(SV, SF, voxel, tolerance, min_volume)
 
     report(progress, 0.0, "where the original is missing")
-    grid = _VoxelBand.near_missing(SV, SF, original, voxel, tolerance)
+    grid = _VoxelBand.near_missing(SV, SF, original, voxel, tolerance, thickness)
     if grid is None:
         report(progress, 1.0, "nothing is missing")
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
@@ -109,7 +110,7 @@ def missing_piece(
     return V, F
 
 
-def piece_voxel(SV, SF):
+def piece_voxel(SV, SF, thickness=None):
     """The default voxel edge of `missing_piece`: a quarter of the solid's thickness.
 
     Clipped to 1/300-1/100 of the bounding-box diagonal.
@@ -118,25 +119,34 @@ def piece_voxel(SV, SF):
     ----------
     SV : (n, 3) float
     SF : (m, 3) int
+    thickness : float, optional
+        `solid_thickness(SV, SF)`, when already at hand.
 
     Returns
     -------
     float
     """
     diag = bounding_box_diagonal(SV)
-    return float(np.clip(solid_thickness(SV, SF) / 4.0, diag / 300.0, diag / 100.0))
+    if thickness is None:
+        thickness = solid_thickness(SV, SF)
+    return float(np.clip(thickness / 4.0, diag / 300.0, diag / 100.0))
 
 
 def _piece_sizes(SV, SF, voxel, tolerance, min_volume):
-    """The voxel edge, original tolerance and smallest part volume, defaults filled in."""
-    voxel = float(piece_voxel(SV, SF) if voxel is None else voxel)
+    """The voxel edge, original tolerance, smallest part volume (defaults filled in), thickness.
+
+    The solid's volume and `solid_thickness` are measured once here for all of them.
+    """
+    volume = abs(signed_volume(SV, SF))
+    thickness = 2.0 * volume / (float(igl.doublearea(SV, SF).sum()) / 2.0)
+    voxel = float(piece_voxel(SV, SF, thickness) if voxel is None else voxel)
     if not voxel > 0:
         raise ValueError("voxel must be a positive length")
     if tolerance is None:
         tolerance = voxel
     if min_volume is None:
-        min_volume = max(0.002 * abs(signed_volume(SV, SF)), 30 * voxel**3)
-    return voxel, tolerance, min_volume
+        min_volume = max(0.002 * volume, 30 * voxel**3)
+    return voxel, tolerance, min_volume, thickness
 
 
 class _VoxelBand:
@@ -155,12 +165,15 @@ class _VoxelBand:
         self.ijk, self.centres, self.counts, self.origin = ijk, centres, counts, origin
 
     @classmethod
-    def near_missing(cls, SV, SF, original, voxel, tolerance):
-        """The band around the solid's vertices off the original, or None if there are none."""
-        seeds = SV[~_within(SV, original, tolerance)]
+    def near_missing(cls, SV, SF, original, voxel, tolerance, thickness):
+        """The band around the solid's vertices off the original, or None if there are none.
+
+        `thickness` is `solid_thickness(SV, SF)`.
+        """
+        seeds = SV[~original.within(SV, tolerance)]
         if len(seeds) == 0:
             return None
-        reach = solid_thickness(SV, SF) + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
+        reach = thickness + float(igl.avg_edge_length(SV, SF)) + 2 * voxel
         # The grid spans only the seeds' surroundings (two empty layers all round).
         pad, block = cls.pad, cls.block
         tree = cKDTree(seeds)
@@ -186,12 +199,10 @@ class _VoxelBand:
         """(counts) bool grid: voxels inside the solid and not covered by the original."""
         report(progress, 0.1, "occupancy of the completed solid")
         # Beside an original vertex a voxel is covered whatever the solid: not tested.
-        candidates = np.flatnonzero(_far_from_vertices(self.centres, original.V, tolerance))
+        candidates = np.flatnonzero(original.far_from_vertices(self.centres, tolerance))
         candidates = candidates[occupancy(SV, SF, self.centres[candidates])]
         report(progress, 0.5, "distance to the original")
-        sqr, _, _ = igl.point_mesh_squared_distance(self.centres[candidates], original.V,
-                                                    original.F)
-        covered = sqr < tolerance**2
+        covered = original.squared_distance(self.centres[candidates]) < tolerance**2
         report(progress, 0.7, "occupancy of the original")
         rest = ~covered
         covered[rest] = occupancy(original.V, original.F, self.centres[candidates[rest]])
@@ -201,26 +212,45 @@ class _VoxelBand:
         return piece
 
 
-def _far_from_vertices(points, V, tolerance):
-    """(p,) bool: no vertex of `V` closer than `tolerance` to the point.
+class _Surface:
+    """A mesh with a kd-tree of its vertices and an AABB tree of its triangles.
 
-    Such a point may still be that close to the surface, between vertices.
+    Each is built when first needed and serves every later query: the band
+    and the piece measure distances to the same original (a tree of a 1M
+    vertex scan costs about a second to build).
     """
-    distance, _ = cKDTree(V).query(points, distance_upper_bound=tolerance)
-    return ~(distance < tolerance)
 
+    def __init__(self, V, F):
+        self.V, self.F = V, F
+        self._vertex_tree = self._face_tree = None
 
-def _within(points, mesh, tolerance):
-    """(p,) bool: each point at most `tolerance` from the surface of `mesh`.
+    def far_from_vertices(self, points, tolerance):
+        """(p,) bool: no vertex closer than `tolerance` to each point (p, 3).
 
-    A vertex that close settles it; the distance to the triangles is measured
-    only for the other points (most solid vertices are the original's own).
-    """
-    within = ~_far_from_vertices(points, mesh.V, tolerance)
-    rest = np.flatnonzero(~within)
-    sqr, _, _ = igl.point_mesh_squared_distance(points[rest], mesh.V, mesh.F)
-    within[rest] = sqr <= tolerance**2
-    return within
+        Such a point may still be that close to the surface, between vertices.
+        """
+        if self._vertex_tree is None:
+            self._vertex_tree = cKDTree(self.V)
+        distance, _ = self._vertex_tree.query(points, distance_upper_bound=tolerance)
+        return ~(distance < tolerance)
+
+    def squared_distance(self, points):
+        """(p,) float: squared distance of each point (p, 3) to the triangles."""
+        if self._face_tree is None:
+            self._face_tree = igl.AABB()
+            self._face_tree.init(self.V, self.F)
+        return self._face_tree.squared_distance(self.V, self.F, np.asarray(points, float))[0]
+
+    def within(self, points, tolerance):
+        """(p,) bool: each point (p, 3) at most `tolerance` from the surface.
+
+        A vertex that close settles it; the distance to the triangles is measured
+        only for the other points (most solid vertices are the original's own).
+        """
+        within = ~self.far_from_vertices(points, tolerance)
+        rest = np.flatnonzero(~within)
+        within[rest] = self.squared_distance(points[rest]) <= tolerance**2
+        return within
 
 
 def _without_slivers(piece, voxel, min_volume):

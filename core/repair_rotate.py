@@ -144,10 +144,13 @@ class _CoverageGrid:
         across = np.where(wall, radius, Q[:, 1])
         return row, angular, spread, across
 
-    def occupancy(self, P, N, keep=None):
-        """(n_rows, n_bins) bool: cells the samples cover (`keep` (k,) bool selects)."""
+    def occupancy(self, P, N, keep=None, cells=None):
+        """(n_rows, n_bins) bool: cells the samples cover (`keep` (k,) bool selects).
+
+        `cells` is what `cells(P, N)` returns, when already at hand.
+        """
         grid = np.zeros((self.n_rows, self.n_bins), dtype=bool)
-        row, angular, spread, _ = self.cells(P, N)
+        row, angular, spread, _ = self.cells(P, N) if cells is None else cells
         inside = row >= 0 if keep is None else (row >= 0) & keep
         row, angular, spread = row[inside], angular[inside], spread[inside]
         grid[row, angular] = True
@@ -323,24 +326,29 @@ class _Coverage:
         self.grid = _CoverageGrid(axis, self.SV, self.edge)
         source_P, source_N = _samples(self.SV, self.SF)
         original_P, original_N = _samples(OV, OF)
-        in_range = self._in_support_range(source_P, source_N, original_P, original_N)
-        self.covered = self.grid.occupancy(original_P, original_N, keep=in_range)
-        self.source_cells = self.grid.occupancy(source_P, source_N)
+        # Each sample's cells once: the range test and the occupancy both need them.
+        source = self.grid.cells(source_P, source_N)
+        original = self.grid.cells(original_P, original_N)
+        in_range = self._in_support_range(source, original)
+        self.covered = self.grid.occupancy(original_P, original_N, keep=in_range, cells=original)
+        self.source_cells = self.grid.occupancy(source_P, source_N, cells=source)
         self.active = np.repeat(self.source_cells.any(axis=1)[:, None], self.grid.n_bins, axis=1)
         self.n_active = int(self.active.sum())
 
-    def _in_support_range(self, source_P, source_N, original_P, original_N):
+    def _in_support_range(self, source, original):
         """Which samples of the original lie within the support's across-band range of their row.
 
-        The original counts as covering a cell only there: a handle elsewhere does not.
+        `source` and `original` are `_CoverageGrid.cells` of the support's samples and
+        the original's. The original counts as covering a cell only there: a handle
+        elsewhere does not.
         """
         grid = self.grid
-        row_s, _, _, across_s = grid.cells(source_P, source_N)
+        row_s, _, _, across_s = source
         low = np.full(grid.n_rows, np.inf)
         high = np.full(grid.n_rows, -np.inf)
         np.minimum.at(low, row_s[row_s >= 0], across_s[row_s >= 0])
         np.maximum.at(high, row_s[row_s >= 0], across_s[row_s >= 0])
-        row_o, _, _, across_o = grid.cells(original_P, original_N)
+        row_o, _, _, across_o = original
         margin = 2 * self.edge
         safe_row = np.maximum(row_o, 0)
         return (row_o >= 0) & (across_o >= low[safe_row] - margin) & (
@@ -410,12 +418,14 @@ def _place_copies(coverage, settings, timings, progress):
             break
 
         t = time.perf_counter()
+        registration = None
         if settings.blend:
-            CV = _blended(CV, CF, target_V, target_F, coverage.diag, settings,
-                          sub_progress(step_progress, 0.1, 0.9))
+            CV, registration = _blended(CV, CF, target_V, target_F, coverage.diag, settings,
+                                        sub_progress(step_progress, 0.1, 0.9))
         timings["nicp"] += time.perf_counter() - t
         t = time.perf_counter()
-        FV, FF = _trimmed(CV, CF, target_V, target_F, settings.trim_distance * coverage.diag)
+        FV, FF = _trimmed(CV, CF, target_V, target_F, settings.trim_distance * coverage.diag,
+                          registration)
         timings["trim"] += time.perf_counter() - t
         if len(FF) == 0:
             notes.append(f"stopped: {where} duplicated existing surface only")
@@ -439,7 +449,7 @@ def _place_copies(coverage, settings, timings, progress):
 
 
 def _blended(CV, CF, target_V, target_F, diag, settings, progress):
-    """The copy's vertices blended onto the existing surface by non-rigid ICP.
+    """The copy's vertices blended onto the existing surface by non-rigid ICP, and the ICP.
 
     The copy and the target are built from the validated original (rigid
     copies, sub-meshes and earlier blends), so they are not validated again.
@@ -447,24 +457,31 @@ def _blended(CV, CF, target_V, target_F, diag, settings, progress):
     target_diag = bounding_box_diagonal(target_V)
     registration = NonRigidICP(CV, CF, target_V, target_F, validated=True,
                                max_distance=settings.max_distance * diag / target_diag)
-    return registration.run(stiffness=settings.stiffness, progress=progress)
+    return registration.run(stiffness=settings.stiffness, progress=progress), registration
 
 
-def _trimmed(CV, CF, target_V, target_F, trim_distance):
+def _trimmed(CV, CF, target_V, target_F, trim_distance, registration=None):
     """The copy without what doubles existing surface, and without crumbs.
 
     A copy face doubles the surface when its centroid lies within
     `trim_distance` of the interior of the existing surface (not of its
-    break), facing the same way.
+    break), facing the same way. The target's trees, normals and boundary
+    come from `registration` (a `NonRigidICP` onto the same target) when
+    given: built once per copy, not twice.
     """
-    tree = igl.AABB()
-    tree.init(target_V, target_F)
-    sqrD, face, closest = tree.squared_distance(target_V, target_F, CV[CF].mean(axis=1))
+    centroids = CV[CF].mean(axis=1)
+    if registration is not None and registration.target_boundary is not None:
+        sqrD, face, closest = registration.target_closest(centroids)
+        target_normals, boundary = registration.target_normals, registration.target_boundary
+    else:
+        tree = igl.AABB()
+        tree.init(target_V, target_F)
+        sqrD, face, closest = tree.squared_distance(target_V, target_F, centroids)
+        target_normals = igl.per_face_normals(target_V, target_F, _Z)
+        boundary = boundary_edge_faces(target_F, len(target_V))
     copy_normals = igl.per_face_normals(CV, CF, _Z)
-    target_normals = igl.per_face_normals(target_V, target_F, _Z)
     same_way = np.einsum("ij,ij->i", copy_normals, target_normals[face]) > 0.5
-    on_break = closest_on_boundary(target_V, target_F,
-                                   boundary_edge_faces(target_F, len(target_V)), face, closest)
+    on_break = closest_on_boundary(target_V, target_F, boundary, face, closest)
     duplicate = (np.sqrt(sqrD) < trim_distance) & same_way & ~on_break
     return drop_small_parts(CV, CF, ~duplicate, min_faces=10)
 

@@ -41,6 +41,8 @@ class CleanMesh:
     n_components : int
         Number of connected components of the cleaned mesh. All of them are
         analysed together: the fragments of one vessel share its axis.
+        Counted when first read if not given (`components` None): the
+        algorithms pass meshes on without reading it.
     notes : list of str
         What was repaired, in words.
     """
@@ -48,8 +50,14 @@ class CleanMesh:
     V: np.ndarray
     F: np.ndarray
     vertex_map: np.ndarray
-    n_components: int
     notes: list = field(default_factory=list)
+    components: int | None = field(default=None, repr=False)
+
+    @property
+    def n_components(self):
+        if self.components is None:
+            self.components = count_components(self.F, len(self.V))
+        return self.components
 
     def to_input(self, values, fill=0.0):
         """Carry per-vertex `values` (n, ...) on the cleaned mesh back to the input vertices."""
@@ -216,7 +224,7 @@ def validate_mesh(V, F, *, min_vertices=MIN_VERTICES, merge_tolerance=1e-9):
     if n_components > 1:
         notes.append(f"the mesh has {n_components} separate parts; all are analysed together")
     assert len(vertex_map) == n_input
-    return CleanMesh(V=V, F=F, vertex_map=vertex_map, n_components=int(n_components), notes=notes)
+    return CleanMesh(V=V, F=F, vertex_map=vertex_map, notes=notes, components=int(n_components))
 
 
 def _may_have_coincident_vertices(V, tolerance):
@@ -419,8 +427,7 @@ def validated_mesh(V, F, validated=False):
         return validate_mesh(V, F)
     V = np.asarray(V, dtype=float)
     F = np.asarray(F, dtype=np.int64)
-    return CleanMesh(V=V, F=F, vertex_map=np.arange(len(V)),
-                     n_components=count_components(F, len(V)))
+    return CleanMesh(V=V, F=F, vertex_map=np.arange(len(V)))
 
 
 def count_components(F, n):
