@@ -195,13 +195,13 @@ def score_repairs(reference, broken, seed, detect=True, complete_base=None):
     for mode in MODES:
         options = ({"complete_base": complete_base}
                    if complete_base is not None and mode in PROFILE_MODES else {})
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             if repairer is None:
                 raise ValueError(refused)
             result = repairer.run(mode=mode, rng=seed, want_piece=mode == "auto", stitch="auto",
                                   **options)
-            t_repair = time.perf_counter() - t0
+            t_repair, c_repair = time.perf_counter() - t0, time.process_time() - c0
             # Scored inside: a repair with non-finite output fails here, as a repair failure.
             e_repair = reference.score(*result.repaired)
             stitched = result.stitched or result.repaired
@@ -213,6 +213,7 @@ def score_repairs(reference, broken, seed, detect=True, complete_base=None):
             continue
         row[f"t_{mode}"], row[f"e_{mode}"], row[f"e_stitched_{mode}"] = \
             t_repair, e_repair, e_stitched
+        row[f"cpu_{mode}"] = c_repair
         row[f"stitched_{mode}"] = result.stitched is not None
         row[f"watertight_{mode}"] = is_closed_manifold(stitched[1])
         row[f"t_stitch_{mode}"] = result.timings.get("stitch", float("nan"))
@@ -252,6 +253,7 @@ def table(results):
                   f"stitched watertight, where the input was closed ({slash})",
                   f"open input closed by bridging ({slash})"]
                + [f"s {m}" for m in MODES]
+               + [f"CPU s {m}" for m in MODES]
                + [f"s stitch ({slash})", "s piece", "watertight pieces", "piece IoU"])
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for (level, handles), rows in results.items():
@@ -274,6 +276,10 @@ def table(results):
         for m in MODES:
             t = [r[f"t_{m}"] for r in rows if np.isfinite(r[f"t_{m}"])]
             cells.append(f"{median(t):.1f} (max {max(t, default=float('nan')):.1f})")
+        for m in MODES:
+            # Rows written before the CPU column have none.
+            c = [r[f"cpu_{m}"] for r in rows if np.isfinite(r.get(f"cpu_{m}", np.nan))]
+            cells.append(f"{median(c):.1f} (max {max(c):.1f})" if c else "n/a")
         cells.append("/".join(cell(median([r.get(f"t_stitch_{m}") for r in rows]), ".1f")
                               for m in MODES))
         cells += [cell(median([r.get("t_piece") for r in rows]), ".1f"),
@@ -392,9 +398,10 @@ def main():
             "its stitched mesh (`stitch=\"auto\"`: exact boolean union for a closed input, "
             "the fill's border bridged to the break's for an open one). Medians per row; "
             "won back = (E_repair - E_input) / (1 - E_input), worst = the lowest in the row; "
-            "seconds per repair exclude detection and include the stitching (auto also its "
-            "missing piece, which is made with the stitching when there is one, so 's piece' "
-            "is then n/a); the piece comes from the auto repair (IoU against the intact pot "
+            "seconds per repair (wall, and CPU of the repairing process: on a shared machine "
+            "the wall time includes waiting for a core) exclude detection and include the "
+            "stitching and its check (auto also its missing piece, 's piece'); the piece comes "
+            "from the auto repair (IoU against the intact pot "
             "minus the broken one, on the same points).",
             "",
             *lines,
