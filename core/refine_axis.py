@@ -347,16 +347,19 @@ def refine_axis_profile(V, N, axis, weights, *, scale, max_points=6000, rng=None
         return None
     if len(idx) > max_points:
         idx = rng.choice(idx, max_points, replace=False, p=w[idx] / w[idx].sum())
-    P = (V[idx] - axis.point) / scale
     outer = facing[idx] > 0
+    # A wall side with too few points gets no profile of its own; its points
+    # are left out of the fit altogether (they would have no residual).
+    sides = [side for side in (outer, ~outer) if np.count_nonzero(side) >= 20]
+    if not sides:
+        return None
+    kept = np.logical_or.reduce(sides)
+    P = (V[idx[kept]] - axis.point) / scale
+    sides = [np.flatnonzero(side[kept]) for side in sides]
     a0 = axis.direction
     line = _AxisChart(a0).line
     h_start = P @ a0
     lo, hi = h_start.min(), h_start.max()
-    sides = [np.flatnonzero(outer), np.flatnonzero(~outer)]
-    sides = [s for s in sides if len(s) >= 20]
-    if not sides:
-        return None
 
     def hat_basis(h):
         t = np.clip((h - lo) / (hi - lo) * (PROFILE_KNOTS - 1), 0, PROFILE_KNOTS - 1 - 1e-9)

@@ -202,3 +202,18 @@ def test_every_scan_is_a_closed_solid_once_its_fins_are_dropped():
             assert len(clean.F) == len(F) - 1, record["file"]
             assert any("fin" in note for note in clean.notes)
     assert with_fin == 13
+
+
+def test_same_seed_same_answer_on_a_teapot_quarter():
+    # The benchmark's 25 % teapot cut: its inner wall had too few points for
+    # a profile of its own, and their residuals were left unset, so the same
+    # seed gave other axes (and once a refusal) from one call to the next.
+    records = load_index(DATA)[0]
+    si = next(i for i, r in enumerate(records) if r["file"] == "teapot_white.ply")
+    posed, _ = make_case(scan("teapot_white"), 0.25, np.random.default_rng([0, si, 2]))
+    runs = [detect_axis(posed.V, posed.F, rng=7) for _ in range(3)]
+    assert runs[0].axis is not None
+    for run in runs[1:]:
+        assert np.array_equal(run.axis.direction, runs[0].axis.direction)
+        assert np.array_equal(run.axis.point, runs[0].axis.point)
+        assert run.uncertainty == runs[0].uncertainty

@@ -124,3 +124,26 @@ def test_vertex_normals_are_the_smoothed_area_weighted_normals():
     S, G = sphere_mesh(3)
     radial = S / np.linalg.norm(S, axis=1, keepdims=True)
     assert np.einsum("ij,ij->i", vertex_normals(S, G), radial).min() > 0.999
+
+
+def test_profile_fit_leaves_out_a_wall_side_too_small_to_fit():
+    # A handful of inner-wall points (fewer than a profile needs) must not
+    # enter the fit: the result equals the fit without them, bit for bit.
+    from core.refine_axis import refine_axis_profile
+
+    rng = np.random.default_rng(4)
+    theta = rng.uniform(0, np.pi / 2, 3000)
+    h = rng.uniform(0, 1, 3000)
+    r = 1.0 + 0.2 * h
+    V = np.column_stack([r * np.cos(theta), h, r * np.sin(theta)])
+    N = np.column_stack([np.cos(theta), -0.2 * np.ones_like(h), np.sin(theta)])
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    N[:10] *= -1  # ten points seen as the inner wall
+    start = Axis([0, 1, 0], [0.01, 0, 0.005])
+    w = np.ones(len(V))
+    without = w.copy()
+    without[:10] = 0.0
+    fits = [refine_axis_profile(V, N, start, weights, scale=1.5, rng=0)
+            for weights in (w, without)]
+    assert np.array_equal(fits[0].axis.point, fits[1].axis.point)
+    assert fits[0].offset_sd == fits[1].offset_sd
