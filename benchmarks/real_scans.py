@@ -292,7 +292,8 @@ def main(argv=None):
     parser.add_argument("--levels", default=",".join(f"{lv:g}" for lv in LEVELS),
                         help="comma-separated fractions of the surface kept")
     parser.add_argument("--hard", action="store_true",
-                        help=f"the harder conditions instead of the levels: {', '.join(HARD)}")
+                        help="the harder conditions instead of the levels: "
+                             + ", ".join(HARD).replace("%", "%%"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--digits", type=int, default=6,
                         help="significant digits of the posed coordinates (0: no rounding)")

@@ -14,6 +14,7 @@ Run from the repository root::
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import sys
@@ -34,6 +35,10 @@ PLACEMENTS = [(0.0, 1.0), (1e7, 1.0), (0.0, 1e-6), (0.0, 1e-9), (0.0, 1e6), (1e7
 
 
 def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path,
+                        default=ROOT / "benchmarks" / "results" / "repair_placement.md")
+    args = parser.parse_args()
     pot = make_pot("jar", rng=4, n_vertices=20_000)
     broken = break_band(pot, 0.62, 1.05, fragment=0.3, rng=5)
     mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
@@ -65,8 +70,7 @@ def main():
                       "", f"Jar, about 20k vertices ({len(broken.V)} after the damage), neck "
                       "lost all round with a lip sherd; auto mode with the missing piece.", "",
                       *lines, ""])
-    out = ROOT / "benchmarks" / "results" / "repair_placement.md"
-    out.write_text(text)
+    args.out.write_text(text)
     print(text)
 
 
