@@ -19,6 +19,9 @@ from .meshutil import occupancy, submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
+# Steps per wall thickness along a profile fill triangle's normal when looking for the
+# input's wall in front of or behind it (`doubled_wall`).
+NORMAL_STEPS = 8
 
 
 def _to_half_plane(P, axis):
@@ -105,8 +108,48 @@ def _face_normals(V, F):
     return igl.per_face_normals(V, F, np.array([0.0, 0.0, 1.0]))
 
 
+def doubled_wall(centroids, normals, original_V, original_F, reach, gap):
+    """Which fill triangles stand in front of or behind a wall the input still has.
+
+    Points are stepped along each triangle's normal, both ways, up to `reach`;
+    a triangle doubles the input's wall when one of them comes within `gap`
+    of the input's surface where it faces the same way (the other side of
+    the wall faces the other way: a fill across a surface lost on one side
+    of the wall only is kept). A profile that took a handle's root for wall
+    revolves it into a skin beside the surviving wall, farther from it than
+    the fill tolerance, so it counts as uncovered; a fill across a hole has
+    the hole's edge beside it, not along its normal.
+
+    Parameters
+    ----------
+    centroids, normals : (k, 3) float
+        The triangles' centroids and unit normals (outward).
+    original_V : (n, 3) float
+    original_F : (m, 3) int
+        The input, outward-oriented.
+    reach : float
+        How far along the normal to look (the wall thickness).
+    gap : float
+        Distance below which a point meets the input's surface; the steps are
+        at most `gap` apart, so a surface the normal crosses is met.
+
+    Returns
+    -------
+    (k,) bool
+    """
+    steps = max(int(np.ceil(reach / gap)), 1)
+    offsets = np.linspace(-reach, reach, 2 * steps + 1)
+    offsets = offsets[offsets != 0.0]
+    P = (centroids[:, None, :] + offsets[None, :, None] * normals[:, None, :]).reshape(-1, 3)
+    sqr, face, _ = igl.point_mesh_squared_distance(P, original_V, original_F)
+    same_way = np.einsum("ij,ij->i", np.repeat(normals, len(offsets), axis=0),
+                         _face_normals(original_V, original_F)[face]) > 0.5
+    met = (sqr < gap**2) & same_way
+    return met.reshape(len(centroids), len(offsets)).any(axis=1)
+
+
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
-               edge=None):
+               edge=None, covered=None):
     """Which fill triangles contradict the input: the never-worse check.
 
     A fill triangle fails when its centroid
@@ -118,7 +161,10 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
       (outside the vessel's envelope);
     - doubles fill that is already kept (`others`): within half a wall
       thickness of it and facing the same way (self-overlap);
-    - lies in a height range the profile only guessed (`Profile.guessed_heights`).
+    - lies in a height range the profile only guessed (`Profile.guessed_heights`);
+    - for a fill farther than `covered` from the input (the profile's), has
+      the input's surface within the wall thickness along its normal, facing
+      the same way: it doubles a wall the input still has (`doubled_wall`).
 
     Parameters
     ----------
@@ -133,6 +179,10 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         Fill kept before this one.
     edge : float, optional
         Mean edge length of the original (default: measured).
+    covered : float, optional
+        The distance from the input within which a revolved profile counts
+        as covered (its fill lies farther); with a profile, turns on the
+        doubled-wall test, whose steps are half this apart.
 
     Returns
     -------
@@ -141,7 +191,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         How many triangles failed each test ("inside wall", "outside
         envelope", "overlap").
     """
-    counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "guessed": 0}
+    counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "guessed": 0,
+              "doubles wall": 0}
     if len(fill_F) == 0:
         return np.zeros(0, dtype=bool), counts
     if edge is None:
@@ -167,6 +218,12 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
             guessed |= (h > low) & (h < high)
         counts["guessed"] = int((guessed & keep).sum())
         keep &= ~guessed
+    if profile is not None and covered is not None:
+        doubles = np.zeros(len(keep), dtype=bool)
+        doubles[keep] = doubled_wall(centroids[keep], _face_normals(fill_V, fill_F)[keep],
+                                     original_V, original_F, thickness, 0.5 * covered)
+        counts["doubles wall"] = int(doubles.sum())
+        keep &= ~doubles
     if others is not None and len(others[1]):
         OV, OF = others
         sqr, face, _ = igl.point_mesh_squared_distance(centroids, OV, OF)

@@ -39,7 +39,7 @@ from .repair_revolve import repair_revolve
 from .repair_rotate import repair_rotate
 from .repair_settings import SETTINGS, option_names, resolve_settings
 from .stitch import bridge_piece, is_edge_manifold, stitch_fill
-from .validate import validate_mesh, validate_points
+from .validate import mesh_scale, validate_mesh, validate_points
 
 MODES = ("auto", "rotate", "revolve")
 # Share of what the fill wins over the original that a bridged mesh may give up
@@ -253,7 +253,10 @@ class Repairer:
         made.timings.update({f"{mode}: {k}": float(v) for k, v in done.timings.items()
                              if k != "total"})
         if mode != "auto":  # auto checks each of its two fills itself, the second against the first
-            self._check(made, rng)
+            # Revolve's fill is the profile's: it is also checked for doubling a wall.
+            covered = (settings.fill_tolerance * mesh_scale(V)[0] if mode == "revolve"
+                       else None)
+            self._check(made, rng, covered)
         # The input with the checked fill: it only adds surface where the input has none.
         made.repaired = (np.vstack([V, made.fill[0]]), np.vstack([F, made.fill[1] + len(V)]))
         # What the missing piece is cut from: the revolved solid, or for the other modes
@@ -263,7 +266,7 @@ class Repairer:
             made.solid = made.completed
         return made
 
-    def _check(self, made, rng):
+    def _check(self, made, rng, covered=None):
         """The never-worse check of the fill (`core.fill_check`), in place."""
         t = time.perf_counter()
         V, F, axis = self.clean.V, self.clean.F, self.unit_axis
@@ -272,7 +275,7 @@ class Repairer:
                 made.profile = extract_profile(V, F, axis, self.support, rng=rng, validated=True)
             except ValueError as err:
                 made.notes.append(f"never-worse check without the envelope test ({err})")
-        keep, counts = check_fill(*made.fill, V, F, axis, made.profile)
+        keep, counts = check_fill(*made.fill, V, F, axis, made.profile, covered=covered)
         made.fill = drop_small_parts(*made.fill, keep)
         note = describe_failures(counts, "fill")
         if note:

@@ -152,7 +152,8 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         sqr, _, _ = igl.point_mesh_squared_distance(centroids, covered_V, covered_F)
         uncovered = sqr > (settings.fill_tolerance * diag) ** 2
         PV, PF, _ = submesh(SV, SF, uncovered)
-        keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge)
+        keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
+                                  covered=settings.fill_tolerance * diag)
         PV, PF = drop_small_parts(PV, PF, keep)
         note = describe_failures(counts, "profile")
         if note:

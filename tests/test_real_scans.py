@@ -217,3 +217,36 @@ def test_same_seed_same_answer_on_a_teapot_quarter():
         assert np.array_equal(run.axis.direction, runs[0].axis.direction)
         assert np.array_equal(run.axis.point, runs[0].axis.point)
         assert run.uncertainty == runs[0].uncertainty
+
+
+@pytest.mark.parametrize("stem, damage", [("mug_classic_blue", "fractured"),
+                                          ("pitcher_white", "chunk")])
+def test_a_profile_that_took_a_handle_root_for_wall_adds_no_skin_beside_the_wall(stem, damage):
+    """Cases of benchmarks/real_repair.py (its seeds, the axis and support detected on the
+    broken scan) that scored below their input in revolve mode: the mug lost a fragment
+    of its handle, yet the profile, which took the handle's root for wall, added a ring
+    all round at 0.26-0.34 of the height, 0.01-0.02 of the diagonal off the surviving
+    wall (E 0.961 against 0.979 for the input); the pitcher's fill stood beside its wall
+    likewise (0.915 against 0.916). The fill check drops fill that has the input's wall
+    within the wall thickness along its normal, facing the same way."""
+    from benchmarks.completion import detected_axis
+    from benchmarks.real_repair import DAMAGE, DEFAULT_SCANS
+    from core.completion import CompletionReference
+    from core.repair import repair
+    from core.validate import validate_mesh
+
+    records = [r for r in index()["scans"] if Path(r["file"]).stem in DEFAULT_SCANS]
+    position = [Path(r["file"]).stem for r in records].index(stem)
+    intact = scan(stem)
+    if damage == "fractured":
+        clean = validate_mesh(intact.V, intact.F)
+        intact = Pot(V=clean.V, F=clean.F, axis=intact.axis,
+                     handle=np.zeros(len(clean.V), dtype=bool), name=stem)
+    case_seed = 10 * position + list(DAMAGE).index(damage) + 1
+    broken = DAMAGE[damage][1](intact, case_seed)
+    axis, support = detected_axis(broken, case_seed)
+    result = repair(broken.V, broken.F, axis, support, mode="revolve", rng=case_seed)
+    reference = CompletionReference(intact.V, intact.F, n_points=200_000, rng=0)
+    e_input = reference.score(broken.V, broken.F)
+    assert reference.score(*result.repaired) >= e_input - 1e-4
+    assert any("doubles wall" in note for note in result.notes), result.notes

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core.completion import CompletionReference
-from core.fill_check import check_fill, polygon_signed_distance
+from core.fill_check import check_fill, doubled_wall, polygon_signed_distance
 from core.profile import extract_profile
 from core.repair import MODES, Repairer, repair
 from core.support import symmetric_support
@@ -166,6 +166,35 @@ def test_the_check_drops_fill_through_the_wall_outside_the_envelope_or_doubled()
     keep, counts = check_fill(fill_V[6:], fill_F[:1], pot.V, pot.F, axis, profile,
                               others=(fill_V[6:] + np.array([0, 0, 0.1 * t]), fill_F[:1]))
     assert keep.tolist() == [False] and counts["overlap"] == 1
+
+
+def test_the_check_drops_a_profile_skin_beside_a_wall_the_input_still_has():
+    """A fill triangle 0.6 wall thicknesses outside the outer wall, facing out as the wall
+    does, doubles it (a profile that took a handle's root for wall revolves such a skin);
+    the same triangle facing in has only the wall's far side along its normal, beyond the
+    wall thickness; in a hole through the wall the triangle has nothing along its normal."""
+    pot = synthetic.make_pot("jar", rng=2, n_vertices=6000)
+    profile = extract_profile(pot.V, pot.F, pot.axis, rng=0, n_samples=60_000)
+    t = profile.wall_thickness
+    outer = np.hypot(pot.V[:, 0], pot.V[:, 2])[np.abs(pot.V[:, 1] - 0.5) < 0.01].max()
+    covered = 0.01 * float(np.linalg.norm(np.ptp(pot.V, axis=0)))
+    out_tri = np.array([[-0.005, -0.005, 0.0], [0.005, -0.005, 0.0], [0.0, 0.005, 0.0]])
+    skin = out_tri + np.array([0.0, 0.5, outer + 0.6 * t])
+    fill_V = np.vstack([skin, skin])
+    fill_F = np.array([[0, 1, 2], [5, 4, 3]])  # facing out (+z, radial), facing in
+    keep, counts = check_fill(fill_V, fill_F, pot.V, pot.F, pot.axis, profile,
+                              covered=covered)
+    assert keep.tolist() == [False, True] and counts["doubles wall"] == 1
+    # Without `covered` the test is off (the copies of rotate mode are not checked so).
+    assert check_fill(fill_V, fill_F, pot.V, pot.F, pot.axis, profile)[0].all()
+    # A hole 4 wall thicknesses across the wall there: the skin has no wall beside it.
+    at = np.array([0.0, 0.5, outer])
+    far = np.linalg.norm(pot.V[pot.F].mean(axis=1) - at, axis=1) > 4 * t
+    centroid = skin.mean(axis=0, keepdims=True)
+    normal = np.array([[0.0, 0.0, 1.0]])
+    assert doubled_wall(centroid, normal, pot.V, pot.F, t, 0.5 * covered).tolist() == [True]
+    assert doubled_wall(centroid, normal, pot.V, pot.F[far], t,
+                        0.5 * covered).tolist() == [False]
 
 
 def test_polygon_signed_distance_is_negative_inside():
