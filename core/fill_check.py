@@ -2,8 +2,9 @@
 
 Every mode's fill is checked before a repair returns (`core.repair`): a fill
 triangle is dropped if it runs through the surviving wall, lies outside the
-vessel's envelope (the profile's section grown by the wall thickness), or
-doubles fill that is already kept. What survives only adds surface where the
+vessel's envelope (the profile's section grown by the wall thickness),
+doubles fill that is already kept, or (profile fill) stands beside a wall
+the input still has. What survives only adds surface where the
 input has none, consistent with its profile. A stitched mesh is judged
 against the original with its fill beside it (`stitch_shortfall`).
 """
@@ -19,9 +20,6 @@ from .meshutil import occupancy, submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
-# Steps per wall thickness along a profile fill triangle's normal when looking for the
-# input's wall in front of or behind it (`doubled_wall`).
-NORMAL_STEPS = 8
 
 
 def _to_half_plane(P, axis):
