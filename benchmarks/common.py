@@ -11,6 +11,7 @@ import atexit
 import importlib.util
 import os
 import platform
+import subprocess
 import sys
 import tempfile
 import time
@@ -80,6 +81,20 @@ def load_addon(package_name="axisym", *, unregister_at_exit=False):
     if unregister_at_exit:
         atexit.register(package.unregister)
     return package
+
+
+def run_child(script, *args):
+    """Run ``script --child args...`` in a fresh Python process and return its stdout.
+
+    A fresh process per measured row keeps one row's memory peak and caches
+    out of the next. Exits the benchmark with the child's stderr if it fails.
+    """
+    proc = subprocess.run([sys.executable, str(script), "--child", *map(str, args)],
+                          capture_output=True, text=True, cwd=ROOT)
+    if proc.returncode != 0:
+        print(proc.stderr, file=sys.stderr)
+        raise SystemExit(f"the child run {args} failed")
+    return proc.stdout
 
 
 def median_time(repeats, function, *args, **kwargs):

@@ -22,7 +22,6 @@ import argparse
 import json
 import os
 import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import RESULTS, command, machine, write_result  # noqa: E402
+from benchmarks.common import RESULTS, command, machine, run_child, write_result  # noqa: E402
 
 TARGET_SECONDS = {50000: 30.0, 1000000: 60.0}  # per repair on 2 cores
 TARGET_MEMORY_MB = {1000000: 4096}
@@ -95,12 +94,8 @@ def measure(path, run):
 
 
 def _child(*args):
-    proc = subprocess.run([sys.executable, __file__, "--child", *map(str, args)],
-                          capture_output=True, text=True, cwd=ROOT)
-    if proc.returncode != 0:
-        print(proc.stderr, file=sys.stderr)
-        raise SystemExit(f"the child run {args} failed")
-    return json.loads(proc.stdout.strip().splitlines()[-1]) if args[0] == "measure" else None
+    out = run_child(__file__, *args)
+    return json.loads(out.strip().splitlines()[-1]) if args[0] == "measure" else None
 
 
 def _near(table, n):

@@ -22,7 +22,6 @@ import argparse
 import json
 import os
 import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import machine, write_result  # noqa: E402
+from benchmarks.common import machine, run_child, write_result  # noqa: E402
 
 TARGETS = {50000: 2.0, 1000000: 10.0, 2000000: 20.0}  # seconds on 2 cores
 MEMORY_TARGET_MB = {2000000: 3072}
@@ -92,12 +91,7 @@ def measure(path, method):
 
 
 def _child(*args):
-    proc = subprocess.run([sys.executable, __file__, "--child", *map(str, args)],
-                          capture_output=True, text=True, cwd=ROOT)
-    if proc.returncode != 0:
-        print(proc.stderr, file=sys.stderr)
-        raise SystemExit(f"the child run {args} failed")
-    return proc.stdout
+    return run_child(__file__, *args)
 
 
 def main(argv=None):
