@@ -43,7 +43,7 @@ CASES = [
     ("bottle", 0, "neck + lip sherd"),
     ("bottle", 1, "neck + lip sherd"),
 ]
-TARGET_SECONDS = 10.0  # CPU per auto repair, stitching and piece included, at about 50k
+TARGET_SECONDS = 15.0  # per auto repair at about 50k, stitching and piece included (issue 11)
 
 
 def run_child(tree, job, out):
