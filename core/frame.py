@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .axis import Axis
+from .meshutil import coordinate_range
 
 
 class UnitFrame:
@@ -50,9 +51,7 @@ class UnitFrame:
                 referenced[F.ravel()] = True
                 if not referenced.all():
                     used = V[referenced]
-        # Column by column: several times faster than reducing across the short rows.
-        lo = np.array([used[:, k].min() for k in range(3)])
-        hi = np.array([used[:, k].max() for k in range(3)])
+        lo, hi = coordinate_range(used)
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             raise ValueError("a frame needs finite coordinates")
         self.centre = 0.5 * (lo + hi)

@@ -236,7 +236,7 @@ def occupancy(V, F, points):
     # A long triangle is evaluated exactly for every point within its length (the tree's
     # far-field test fails there): a few hundred slivers bridging a break made this 20 times
     # slower. Halving them gives the same surface, so the same winding number, in short parts.
-    squared = _longest_edges_squared(V, F)
+    squared = longest_edges_squared(V, F)
     limit = LONG_TRIANGLE**2 * float(np.median(squared))
     long = squared > limit
     if limit > 0 and long.any():
@@ -246,7 +246,7 @@ def occupancy(V, F, points):
     return winding > INSIDE_WINDING
 
 
-def _longest_edges_squared(V, F):
+def longest_edges_squared(V, F):
     """(m,) squared length of the longest edge of each triangle of (V, F).
 
     One coordinate at a time over contiguous columns (a quarter of the time of

@@ -26,10 +26,15 @@ from .progress import report
 from .validate import validated_mesh
 
 
-def solid_thickness(V, F):
-    """Typical thickness of a thin-walled closed solid: twice its volume over its area."""
+def solid_thickness(V, F, volume=None):
+    """Typical thickness of a thin-walled closed solid: twice its volume over its area.
+
+    `volume`, the solid's absolute volume, when already at hand.
+    """
+    if volume is None:
+        volume = abs(signed_volume(V, F))
     area = float(igl.doublearea(V, F).sum()) / 2.0
-    return 2.0 * abs(signed_volume(V, F)) / area
+    return 2.0 * volume / area
 
 
 def missing_piece(
@@ -138,7 +143,7 @@ def _piece_sizes(SV, SF, voxel, tolerance, min_volume):
     The solid's volume and `solid_thickness` are measured once here for all of them.
     """
     volume = abs(signed_volume(SV, SF))
-    thickness = 2.0 * volume / (float(igl.doublearea(SV, SF).sum()) / 2.0)
+    thickness = solid_thickness(SV, SF, volume)
     voxel = float(piece_voxel(SV, SF, thickness) if voxel is None else voxel)
     if not voxel > 0:
         raise ValueError("voxel must be a positive length")

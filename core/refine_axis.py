@@ -444,8 +444,8 @@ def meridian_sine(V, N, axis):
 
     Points on the axis (no meridian plane) get 0.
     """
-    t = np.cross(axis.direction, V - axis.point)
-    norm = np.linalg.norm(t, axis=1)
+    t = _tangents(V, axis)
+    norm = np.sqrt(np.einsum("ij,ij->i", t, t))
     t = np.divide(t, norm[:, None], out=np.zeros_like(t), where=norm[:, None] > 0)
     return np.abs(np.einsum("ij,ij->i", N, t))
 

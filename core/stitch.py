@@ -27,7 +27,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .meshutil import is_watertight, occupancy, signed_volume
+from .meshutil import is_watertight, longest_edges_squared, occupancy, signed_volume
 from .piece import missing_piece, piece_voxel
 from .progress import report, sub_progress
 from .validate import degenerate_faces
@@ -69,8 +69,7 @@ def _surface_samples(V, F, voxel):
     samples = [V, V[F].mean(axis=1), 0.5 * (V[F[:, 0]] + V[F[:, 1]]),
                0.5 * (V[F[:, 1]] + V[F[:, 2]]), 0.5 * (V[F[:, 2]] + V[F[:, 0]])]
     A, B, C = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    longest = np.sqrt(np.max([((B - A) ** 2).sum(1), ((C - B) ** 2).sum(1),
-                              ((A - C) ** 2).sum(1)], axis=0))
+    longest = np.sqrt(longest_edges_squared(V, F))
     steps = np.ceil(longest / voxel).astype(np.int64)
     for n in np.unique(steps[longest > 2 * voxel]):
         i, j = np.triu_indices(n + 1)  # j >= i: weights (j - i, i) / n with a sum <= 1
