@@ -74,6 +74,8 @@ DAMAGE = {
     "neck + lip sherd": ("band 0.62-1 lost, 1/4 of the lip left",
                          lambda pot, seed: break_band(pot, 0.62, 1.05, fragment=0.25,
                                                       rng=seed)),
+    "neck": ("band 0.62-1 lost, nothing left",
+             lambda pot, seed: break_band(pot, 0.62, 1.05, rng=seed)),
     "base + foot sherd": ("band 0-0.18 lost, 0.3 of the foot left",
                           lambda pot, seed: break_band(pot, -0.01, 0.18, fragment=0.3,
                                                        rng=seed)),
@@ -84,7 +86,7 @@ DAMAGE = {
     "fractured severe": ("closed, 3 fragments x 0.18 lost",
                          lambda pot, seed: fracture_pot(pot, 3, 0.18, rng=seed)),
 }
-BAND_ROWS = ["neck + lip sherd", "base + foot sherd", "base"]
+BAND_ROWS = ["neck + lip sherd", "neck", "base + foot sherd", "base"]
 # Modes whose settings have `complete_base` (rotate has no profile).
 PROFILE_MODES = ("auto", "revolve")
 
