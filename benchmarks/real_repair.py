@@ -93,7 +93,10 @@ def rim_is_up(scan):
 def run(records, damages, seed, n_points, progress=print):
     """Every (scan, damage) case; returns one row (a dict) per case and the skipped cases."""
     rows, skipped = [], []
-    for si, record in enumerate(records):
+    # Seeds from a scan's place in the whole collection: the same case whichever scans run.
+    place = {r["file"]: i for i, r in enumerate(load_index()[0])}
+    for record in records:
+        si = place[record["file"]]
         scan = load_scan(record)
         closed = is_closed_manifold(scan.F)
         # Fractured from the scan as the repair cleans it (which drops the fin some
