@@ -294,10 +294,10 @@ class Repairer:
         t = time.perf_counter()
         voxel = None if made.profile is None else made.profile.wall_thickness / 5.0
         stop = 0.6 if want_piece else 1.0
-        # The bridge route's piece waits for the check; the other routes make theirs anyway.
+        # The bridge route's piece waits for the check; the other routes make theirs with it.
         stitched, piece, route, stitch_notes = stitch_fill(
-            self.clean.V, self.clean.F, *made.fill, voxel=voxel, want_piece=False,
-            progress=sub_progress(progress, 0.0, stop))
+            self.clean.V, self.clean.F, *made.fill, voxel=voxel, want_piece=want_piece,
+            piece_on_bridge=False, progress=sub_progress(progress, 0.0, stop))
         made.timings["stitch"] = time.perf_counter() - t
         rest = sub_progress(progress, stop, 1.0)
         if route == "bridge":

@@ -81,12 +81,25 @@ def _surface_samples(V, F, voxel):
     return np.vstack(samples)
 
 
-def _occupancy_grid(V, F, axes, band=3):
+def _occupancy_grid(V, F, axes, band=3, known=None):
     """Inside of (V, F) by winding number on the grid `axes`, evaluated where it matters.
 
     Only voxels within `band` voxels of the surface are evaluated one by one;
     each connected region of the voxels farther away is all inside or all
-    outside, so one winding number decides it.
+    outside, so one winding number decides it. All of them are evaluated in
+    one call, so that the mesh's tree is built once.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    axes : list of three (nx,), (ny,), (nz,) float
+        Grid coordinates, equally spaced.
+    band : int
+        Voxels evaluated one by one on either side of the surface.
+    known : (nx, ny, nz) bool, optional
+        Voxels already known to be inside (those of a solid the mesh
+        contains): marked inside without a winding number.
 
     Returns the (nx, ny, nz) bool occupancy and the (nx, ny, nz) bool near-surface mask.
     """
@@ -99,16 +112,77 @@ def _occupancy_grid(V, F, axes, band=3):
     near = np.zeros(counts, dtype=bool)
     near[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
     near = ndimage.binary_dilation(near, iterations=band)
-    inside = np.zeros(counts, dtype=bool)
-    idx = np.argwhere(near)
-    inside[near] = occupancy(V, F, origin + idx * voxel)
+    evaluated = near if known is None else near & ~known
+    idx = np.argwhere(evaluated)
     labels, n_labels = ndimage.label(~near)
+    reps = np.zeros((0, 3))
     if n_labels:
         firsts = ndimage.minimum_position(np.ones(counts), labels, index=np.arange(1, n_labels + 1))
         reps = np.asarray(firsts, dtype=float).reshape(-1, 3)
-        region_inside = occupancy(V, F, origin + reps * voxel)
-        inside |= np.r_[False, region_inside][labels]
+    winding = occupancy(V, F, origin + np.vstack([idx, reps]) * voxel)
+    inside = np.zeros(counts, dtype=bool)
+    inside[evaluated] = winding[:len(idx)]
+    if n_labels:
+        inside |= np.r_[False, winding[len(idx):]][labels]
+    if known is not None:
+        inside |= known
     return inside, near
+
+
+def closed_inside_grid(V, F, axes):
+    """Inside of a closed, outward-oriented mesh on a grid, by crossings along grid lines.
+
+    Each grid line along x is crossed with every triangle over it; a grid
+    point's winding number is the signed count of the crossings beyond it
+    (+1 where the surface faces +x), exact for a closed surface wherever the
+    point is off it. The lines are moved off the grid by a few millionths of
+    a voxel, so that none runs exactly through a vertex or an edge.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+        A closed, consistently oriented surface (`is_closed_manifold`).
+    axes : list of three (nx,), (ny,), (nz,) float
+        Grid coordinates, equally spaced with the same step.
+
+    Returns
+    -------
+    (nx, ny, nz) bool
+        Grid points inside.
+    """
+    counts = np.array([len(a) for a in axes])
+    origin = np.array([a[0] for a in axes])
+    voxel = float(axes[0][1] - axes[0][0])
+    T = (np.asarray(V, dtype=float)[np.asarray(F)] - origin) / voxel  # (m, 3 corners, 3)
+    T[:, :, 1:] -= np.array([3.1e-6, 2.3e-6])  # the lines at (j + 3.1e-6, k + 2.3e-6)
+    lo = np.maximum(np.ceil(T[:, :, 1:].min(axis=1)), 0).astype(np.int64)
+    hi = np.minimum(np.floor(T[:, :, 1:].max(axis=1)), counts[1:] - 1).astype(np.int64)
+    span = np.maximum(hi - lo + 1, 0)
+    per_face = span[:, 0] * span[:, 1]
+    face = np.repeat(np.arange(len(T)), per_face)
+    local = np.arange(len(face)) - np.repeat(np.cumsum(per_face) - per_face, per_face)
+    j = lo[face, 0] + local // np.maximum(span[face, 1], 1)
+    k = lo[face, 1] + local % np.maximum(span[face, 1], 1)
+    A, B, C = T[face, 0], T[face, 1], T[face, 2]
+    # Edge functions of the line's point in the triangle's (y, z) projection.
+    def edge(P, Q):
+        return (Q[:, 1] - P[:, 1]) * (k - P[:, 2]) - (Q[:, 2] - P[:, 2]) * (j - P[:, 1])
+    wa, wb, wc = edge(B, C), edge(C, A), edge(A, B)
+    area = wa + wb + wc
+    hit = ((wa > 0) & (wb > 0) & (wc > 0)) | ((wa < 0) & (wb < 0) & (wc < 0))
+    x = (wa * A[:, 0] + wb * B[:, 0] + wc * C[:, 0])[hit] / area[hit]
+    # The projected triangle is counter-clockwise (area > 0) when its normal faces +x.
+    sign = np.where(area[hit] > 0, 1, -1)
+    # A crossing at x counts for the grid points before it: i < x, i.e. i < ceil(x).
+    stop = np.clip(np.ceil(x), 0, counts[0]).astype(np.int64)
+    line = j[hit] * counts[2] + k[hit]
+    n_lines = counts[1] * counts[2]
+    steps = np.bincount(line * (counts[0] + 1), weights=sign, minlength=n_lines * (counts[0] + 1))
+    steps -= np.bincount(line * (counts[0] + 1) + stop, weights=sign,
+                         minlength=n_lines * (counts[0] + 1))
+    winding = np.cumsum(steps.reshape(n_lines, counts[0] + 1)[:, :-1], axis=1)
+    return (winding > 0.5).reshape(counts[1], counts[2], counts[0]).transpose(2, 0, 1)
 
 
 def default_voxel(V, F):
@@ -629,27 +703,33 @@ def _bridge_summary(V, F, SV, SF, flipped, dropped):
             "flipped": flipped, "dropped": dropped}
 
 
-def _stitch_boolean(V, F, fill_V, fill_F, voxel, progress):
+def _stitch_boolean(V, F, fill_V, fill_F, voxel, want_piece, progress):
     """The boolean route, or the reason it failed (a str) if manifold3d refuses a solid."""
-    inside, _, axes = _fill_grid(V, F, fill_V, fill_F, voxel, closed=True, progress=progress)
+    RV, RF, axes = _fill_grid(V, F, fill_V, fill_F, voxel, closed=True)
     try:
         original = _manifold(V, F)
-        report(progress, 0.5, "stitching: exact union with the original")
-        in_original, _ = _occupancy_grid(V, F, axes)
+        in_original = closed_inside_grid(V, F, axes)
+        report(progress, 0.1, "stitching: inside of original and fill")
+        # Only what lies outside the original can be added: inside it, no winding number.
+        inside, _ = _occupancy_grid(RV, RF, axes, known=in_original)
         added = inside & ~in_original
         # Small specks of winding-number noise along the original's surface are no fill.
         added = ndimage.binary_opening(added)
         if not added.any():
             return (V, F), _EMPTY, "boolean", ["stitched: the fill adds nothing to the closed "
                                                "original"]
+        report(progress, 0.6, "stitching: exact union with the original")
         # Two voxels into the original, so that the union fuses instead of touching.
         grown = ndimage.binary_dilation(added, iterations=2) & (added | in_original)
         PV, PF = _surface(grown, axes, voxel)
-        stitched = original + _manifold(PV, PF)
-        piece = stitched - original
+        grown_solid = _manifold(PV, PF)
+        stitched = original + grown_solid
+        # Stitched minus original is the grown solid minus the original: the same solid (the
+        # same triangles, on the pots measured), a tenth of the time of a boolean with the union.
+        piece = _from_manifold(grown_solid - original) if want_piece else _EMPTY
         notes = ["stitched by exact boolean union (manifold3d): the original's surface is kept "
                  "as it is"]
-        return _from_manifold(stitched), _from_manifold(piece), "boolean", notes
+        return _from_manifold(stitched), piece, "boolean", notes
     except ValueError as err:
         return f"boolean route failed ({err}): stitched on voxels"
 
@@ -657,8 +737,8 @@ def _stitch_boolean(V, F, fill_V, fill_F, voxel, progress):
 _EMPTY = (np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
 
 
-def _fill_grid(V, F, fill_V, fill_F, voxel, *, closed, progress):
-    """Inside of original plus fill on a voxel grid: around the fill only if `closed`."""
+def _fill_grid(V, F, fill_V, fill_F, voxel, *, closed):
+    """Original plus fill as one mesh, and the grid axes: around the fill only if `closed`."""
     RV = np.vstack([V, fill_V])
     RF = np.vstack([F, fill_F + len(V)])
     if closed:
@@ -667,20 +747,21 @@ def _fill_grid(V, F, fill_V, fill_F, voxel, *, closed, progress):
     else:
         lo, hi = RV.min(axis=0), RV.max(axis=0)
     _, _, axes = _grid(lo, hi, voxel)
+    return RV, RF, axes
+
+
+def _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note, want_piece, progress):
+    """The voxel route: marching cubes of the inside of original plus fill."""
+    RV, RF, axes = _fill_grid(V, F, fill_V, fill_F, voxel, closed=False)
     report(progress, 0.1, "stitching: inside of original and fill")
     inside, near = _occupancy_grid(RV, RF, axes)
-    return inside, near, axes
-
-
-def _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note, progress):
-    """The voxel route: marching cubes of the inside of original plus fill."""
-    inside, near, axes = _fill_grid(V, F, fill_V, fill_F, voxel, closed=False,
-                                    progress=progress)
     origin = np.array([a[0] for a in axes])
     report(progress, 0.6, "stitching: surface of the solid")
     SV, SF = _surface(inside, axes, voxel)
     if not is_watertight(SF):
         raise ValueError("the stitched surface could not be closed; try another voxel size")
+    if not want_piece:
+        return (SV, SF), _EMPTY, "voxel", [route_note]
     report(progress, 0.8, "stitching: the missing piece")
     # The piece: inside, not within a voxel of the original nor inside it.
     candidates = np.argwhere(inside & near)
@@ -758,7 +839,8 @@ def bridge_piece(V, F, fill_V, fill_F, stitched, *, progress=None):
     return missing_piece(*stitched, V, F, voxel=voxel, progress=progress)
 
 
-def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=None):
+def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, piece_on_bridge=True,
+                progress=None):
     """Join an original and its fill into one mesh along the break.
 
     Parameters
@@ -775,9 +857,11 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
         Voxel edge length of the boolean and voxel routes (default:
         `default_voxel` of the original).
     want_piece : bool
-        Also make the bridge route's missing piece (a voxel pass of its own;
-        `bridge_piece` makes it later). The other routes make theirs with the
-        stitching and return it either way.
+        Also make the missing piece (empty arrays if not).
+    piece_on_bridge : bool
+        With `want_piece`, also make the bridge route's piece here (a voxel
+        pass of its own); False leaves it to `bridge_piece`, after a check of
+        the bridged mesh. The other routes make theirs with the stitching.
     progress : callable, optional
         ``progress(fraction, message)``.
 
@@ -790,8 +874,7 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
     piece : tuple of (a, 3) float and (b, 3) int
         What the stitched solid adds to the original (the missing piece):
         the exact difference on the boolean route, a voxel solid otherwise
-        (empty arrays if nothing is added, or on the bridge route if it was
-        not asked for).
+        (empty arrays if nothing is added, or if it was not asked for).
     route : str
         "boolean" (closed manifold original), "bridge" (open, edge-manifold)
         or "voxel" (not edge-manifold, or the boolean failed).
@@ -821,13 +904,14 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
         return (V, F), _EMPTY, "boolean" if closed else "bridge", [
             "stitched: no fill, the original as it is"]
     if not closed and is_edge_manifold(F):
-        return _stitch_bridge(V, F, fill_V, fill_F, want_piece, progress)
+        return _stitch_bridge(V, F, fill_V, fill_F, want_piece and piece_on_bridge, progress)
     if voxel is None:
         voxel = default_voxel(V, F)
     if closed:
         # The boolean route grids the fill's box only: capped by the whole vessel's box,
         # the voxel outgrew a thin wall and the union lost every voxel of the fill.
-        done = _stitch_boolean(V, F, fill_V, fill_F, _capped_voxel(voxel, fill_V), progress)
+        done = _stitch_boolean(V, F, fill_V, fill_F, _capped_voxel(voxel, fill_V), want_piece,
+                               progress)
         if not isinstance(done, str):
             return (*done[:3], pinhole_notes + done[3])
         route_note = done
@@ -836,5 +920,5 @@ def stitch_fill(V, F, fill_V, fill_F, *, voxel=None, want_piece=True, progress=N
         route_note = ("the original is not edge-manifold: stitched on voxels of "
                       f"{voxel:.4g}")
     stitched, piece, route, notes = _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note,
-                                                  progress)
+                                                  want_piece, progress)
     return stitched, piece, route, pinhole_notes + notes

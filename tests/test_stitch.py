@@ -5,6 +5,7 @@ import igl
 import manifold3d
 import numpy as np
 import pytest
+from helpers import box_mesh, sphere_mesh
 
 import core.repair
 from core.completion import CompletionReference
@@ -16,6 +17,7 @@ from core.stitch import (
     _manifold,
     boundary_loops,
     bridge_fill,
+    closed_inside_grid,
     is_closed_manifold,
     stitch_fill,
 )
@@ -266,3 +268,35 @@ def test_a_small_fill_part_is_not_zipped_to_the_whole_break_around_it():
     assert igl.is_edge_manifold(SF)[0]
     longest = np.linalg.norm(SV[SF] - SV[np.roll(SF, 1, axis=1)], axis=2).max()
     assert longest < 6 * (2 * np.pi * R / 96), longest
+
+
+def _grid_points(axes):
+    X, Y, Z = np.meshgrid(*axes, indexing="ij")
+    return np.stack([X, Y, Z], axis=-1)
+
+
+def test_closed_inside_grid_box_with_vertices_on_the_grid_lines():
+    # Box faces at +-1 and vertices every 0.25: grid lines run along faces and through
+    # edges and vertices, the case the lines' small offset is for.
+    V, F = box_mesh(size=(2.0, 2.0, 2.0), subdivisions=3)
+    axes = [np.arange(-1.5, 1.51, 0.25) for _ in range(3)]
+    inside = closed_inside_grid(V, F, axes)
+    extent = np.abs(_grid_points(axes)).max(axis=-1)
+    off_surface = ~np.isclose(extent, 1.0)
+    assert inside.shape == extent.shape
+    np.testing.assert_array_equal(inside[off_surface], (extent < 1.0)[off_surface])
+
+
+def test_closed_inside_grid_hollow_sphere_matches_the_shell():
+    # Outer sphere outward, inner one reversed: inside is the shell between radii 0.5 and 1.
+    outer_V, outer_F = sphere_mesh(subdivisions=4, radius=1.0)
+    inner_V, inner_F = sphere_mesh(subdivisions=3, radius=0.5)
+    V = np.vstack([outer_V, inner_V])
+    F = np.vstack([outer_F, inner_F[:, ::-1] + len(outer_V)])
+    axes = [np.linspace(-1.2, 1.2, 41) + shift for shift in (0.0, 0.013, -0.021)]
+    inside = closed_inside_grid(V, F, axes)
+    radius = np.linalg.norm(_grid_points(axes), axis=-1)
+    clear = (np.abs(radius - 1.0) > 0.02) & (np.abs(radius - 0.5) > 0.02)
+    expected = (radius > 0.5) & (radius < 1.0)
+    np.testing.assert_array_equal(inside[clear], expected[clear])
+    assert expected[clear].sum() > 1000 and (~expected[clear]).sum() > 1000
