@@ -81,7 +81,7 @@ def _surface_samples(V, F, voxel):
     return np.vstack(samples)
 
 
-def _occupancy_grid(V, F, axes, band=3, known=None):
+def _occupancy_grid(V, F, axes, band=3, known=None, band_surface=None):
     """Inside of (V, F) by winding number on the grid `axes`, evaluated where it matters.
 
     Only voxels within `band` voxels of the surface are evaluated one by one;
@@ -98,15 +98,19 @@ def _occupancy_grid(V, F, axes, band=3, known=None):
     band : int
         Voxels evaluated one by one on either side of the surface.
     known : (nx, ny, nz) bool, optional
-        Voxels already known to be inside (those of a solid the mesh
-        contains): marked inside without a winding number.
+        Inside of a closed solid that (V, F) adds to: the inside of both is
+        `known` and, off it, where the winding number of (V, F) alone is
+        above one half (the solid's own is 0 there: exactly, off its surface).
+    band_surface : tuple of (p, 3) float and (q, 3) int, optional
+        The surface the band follows (default: (V, F)); with `known`, that of
+        the solid and (V, F) together, so that no region crosses either.
 
     Returns the (nx, ny, nz) bool occupancy and the (nx, ny, nz) bool near-surface mask.
     """
     counts = tuple(len(a) for a in axes)
     origin = np.array([a[0] for a in axes])
     voxel = float(axes[0][1] - axes[0][0])
-    samples = _surface_samples(V, F, voxel)
+    samples = _surface_samples(*(band_surface or (V, F)), voxel)
     ijk = np.clip(np.rint((samples - origin) / voxel).astype(np.int64), 0,
                   np.array(counts) - 1)
     near = np.zeros(counts, dtype=bool)
@@ -115,17 +119,19 @@ def _occupancy_grid(V, F, axes, band=3, known=None):
     evaluated = near if known is None else near & ~known
     idx = np.argwhere(evaluated)
     labels, n_labels = ndimage.label(~near)
-    reps = np.zeros((0, 3))
+    reps = np.zeros((0, 3), dtype=np.int64)
     if n_labels:
         firsts = ndimage.minimum_position(np.ones(counts), labels, index=np.arange(1, n_labels + 1))
-        reps = np.asarray(firsts, dtype=float).reshape(-1, 3)
+        reps = np.asarray(firsts, dtype=np.int64).reshape(-1, 3)
     winding = occupancy(V, F, origin + np.vstack([idx, reps]) * voxel)
     inside = np.zeros(counts, dtype=bool)
     inside[evaluated] = winding[:len(idx)]
-    if n_labels:
-        inside |= np.r_[False, winding[len(idx):]][labels]
+    region_inside = winding[len(idx):]
     if known is not None:
+        region_inside = region_inside | known[tuple(reps.T)]
         inside |= known
+    if n_labels:
+        inside |= np.r_[False, region_inside][labels]
     return inside, near
 
 
@@ -710,8 +716,10 @@ def _stitch_boolean(V, F, fill_V, fill_F, voxel, want_piece, progress):
         original = _manifold(V, F)
         in_original = closed_inside_grid(V, F, axes)
         report(progress, 0.1, "stitching: inside of original and fill")
-        # Only what lies outside the original can be added: inside it, no winding number.
-        inside, _ = _occupancy_grid(RV, RF, axes, known=in_original)
+        # The closed original's winding number is exactly 1 inside it and 0 outside: the
+        # fill's alone decides the rest (a third of the time of both together's).
+        inside, _ = _occupancy_grid(fill_V, fill_F, axes, known=in_original,
+                                    band_surface=(RV, RF))
         added = inside & ~in_original
         # Small specks of winding-number noise along the original's surface are no fill.
         added = ndimage.binary_opening(added)
