@@ -33,6 +33,7 @@ from .progress import report, sub_progress
 from .validate import degenerate_faces
 
 MAX_VOXELS = 3_000_000
+CROSSING_CHUNK = 2_000_000  # (face, grid line) pairs at a time in closed_inside_grid
 
 
 def _grid(lo, hi, voxel, pad=2):
@@ -160,35 +161,47 @@ def closed_inside_grid(V, F, axes):
     counts = np.array([len(a) for a in axes])
     origin = np.array([a[0] for a in axes])
     voxel = float(axes[0][1] - axes[0][0])
-    T = (np.asarray(V, dtype=float)[np.asarray(F)] - origin) / voxel  # (m, 3 corners, 3)
-    T[:, :, 1:] -= np.array([3.1e-6, 2.3e-6])  # the lines at (j + 3.1e-6, k + 2.3e-6)
-    lo = np.maximum(np.ceil(T[:, :, 1:].min(axis=1)), 0).astype(np.int64)
-    hi = np.minimum(np.floor(T[:, :, 1:].max(axis=1)), counts[1:] - 1).astype(np.int64)
+    corners = (np.asarray(V, dtype=float)[np.asarray(F)] - origin) / voxel  # (m, 3, 3)
+    corners[:, :, 1:] -= np.array([3.1e-6, 2.3e-6])  # the lines at (j + 3.1e-6, k + 2.3e-6)
+    lo = np.maximum(np.ceil(corners[:, :, 1:].min(axis=1)), 0).astype(np.int64)
+    hi = np.minimum(np.floor(corners[:, :, 1:].max(axis=1)), counts[1:] - 1).astype(np.int64)
     span = np.maximum(hi - lo + 1, 0)
     per_face = span[:, 0] * span[:, 1]
-    face = np.repeat(np.arange(len(T)), per_face)
-    local = np.arange(len(face)) - np.repeat(np.cumsum(per_face) - per_face, per_face)
-    j = lo[face, 0] + local // np.maximum(span[face, 1], 1)
-    k = lo[face, 1] + local % np.maximum(span[face, 1], 1)
-    A, B, C = T[face, 0], T[face, 1], T[face, 2]
-    # Edge functions of the line's point in the triangle's (y, z) projection.
-    def edge(P, Q):
+    # Faces in chunks of about CROSSING_CHUNK (face, line) pairs: long slivers over many
+    # lines stay within memory.
+    chunk_of_face = np.cumsum(per_face) // CROSSING_CHUNK
+    n_slots = int(counts[1] * counts[2]) * (int(counts[0]) + 1)
+    steps = np.zeros(n_slots)
+    for chunk in np.unique(chunk_of_face[per_face > 0]):
+        faces = np.flatnonzero((chunk_of_face == chunk) & (per_face > 0))
+        line, stop, sign = _line_crossings(corners, lo, span, per_face, faces, counts)
+        steps += np.bincount(line * (counts[0] + 1), weights=sign, minlength=n_slots)
+        steps -= np.bincount(line * (counts[0] + 1) + stop, weights=sign, minlength=n_slots)
+    winding = np.cumsum(steps.reshape(-1, counts[0] + 1)[:, :-1], axis=1)
+    return (winding > 0.5).reshape(counts[1], counts[2], counts[0]).transpose(2, 0, 1)
+
+
+def _line_crossings(corners, lo, span, per_face, faces, counts):
+    """Crossings of `faces` with the grid lines over them: line index, stop index, sign."""
+    face = np.repeat(faces, per_face[faces])
+    local = np.arange(len(face)) - np.repeat(np.cumsum(per_face[faces]) - per_face[faces],
+                                             per_face[faces])
+    j = lo[face, 0] + local // span[face, 1]
+    k = lo[face, 1] + local % span[face, 1]
+    A, B, C = corners[face, 0], corners[face, 1], corners[face, 2]
+
+    def edge(P, Q):  # edge function of the line's point in the (y, z) projection
         return (Q[:, 1] - P[:, 1]) * (k - P[:, 2]) - (Q[:, 2] - P[:, 2]) * (j - P[:, 1])
+
     wa, wb, wc = edge(B, C), edge(C, A), edge(A, B)
     area = wa + wb + wc
     hit = ((wa > 0) & (wb > 0) & (wc > 0)) | ((wa < 0) & (wb < 0) & (wc < 0))
     x = (wa * A[:, 0] + wb * B[:, 0] + wc * C[:, 0])[hit] / area[hit]
     # The projected triangle is counter-clockwise (area > 0) when its normal faces +x.
-    sign = np.where(area[hit] > 0, 1, -1)
+    sign = np.where(area[hit] > 0, 1.0, -1.0)
     # A crossing at x counts for the grid points before it: i < x, i.e. i < ceil(x).
     stop = np.clip(np.ceil(x), 0, counts[0]).astype(np.int64)
-    line = j[hit] * counts[2] + k[hit]
-    n_lines = counts[1] * counts[2]
-    steps = np.bincount(line * (counts[0] + 1), weights=sign, minlength=n_lines * (counts[0] + 1))
-    steps -= np.bincount(line * (counts[0] + 1) + stop, weights=sign,
-                         minlength=n_lines * (counts[0] + 1))
-    winding = np.cumsum(steps.reshape(n_lines, counts[0] + 1)[:, :-1], axis=1)
-    return (winding > 0.5).reshape(counts[1], counts[2], counts[0]).transpose(2, 0, 1)
+    return j[hit] * counts[2] + k[hit], stop, sign
 
 
 def default_voxel(V, F):

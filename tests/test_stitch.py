@@ -8,6 +8,7 @@ import pytest
 from helpers import box_mesh, sphere_mesh
 
 import core.repair
+import core.stitch
 from core.completion import CompletionReference
 from core.fill_check import stitch_shortfall
 from core.meshutil import signed_volume
@@ -300,3 +301,12 @@ def test_closed_inside_grid_hollow_sphere_matches_the_shell():
     expected = (radius > 0.5) & (radius < 1.0)
     np.testing.assert_array_equal(inside[clear], expected[clear])
     assert expected[clear].sum() > 1000 and (~expected[clear]).sum() > 1000
+
+
+def test_closed_inside_grid_same_in_small_chunks(monkeypatch):
+    V, F = sphere_mesh(subdivisions=3, radius=1.0)
+    axes = [np.linspace(-1.1, 1.1, 23) + shift for shift in (0.0, 0.017, -0.011)]
+    whole = closed_inside_grid(V, F, axes)
+    monkeypatch.setattr(core.stitch, "CROSSING_CHUNK", 50)
+    np.testing.assert_array_equal(closed_inside_grid(V, F, axes), whole)
+    assert 0 < whole.sum() < whole.size
