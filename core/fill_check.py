@@ -3,9 +3,11 @@
 Every mode's fill is checked before a repair returns (`core.repair`): a fill
 triangle is dropped if it runs through the surviving wall, lies outside the
 vessel's envelope (the profile's section grown by the wall thickness),
-doubles fill that is already kept, or (profile fill) stands beside a wall
-the input still has. What survives only adds surface where the
-input has none, consistent with its profile. A stitched mesh is judged
+doubles fill that is already kept, (profile fill) stands beside a wall
+the input still has, or lies in front of an intact part of the input's
+surface (past a lip that ends lower at its angle than at others, across the
+mouth). What survives only adds surface where the input has none,
+consistent with its profile. A stitched mesh is judged
 against the original with its fill beside it (`stitch_shortfall`).
 """
 
@@ -16,7 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
-from .meshutil import occupancy, submesh
+from .meshutil import boundary_edge_faces, occupancy, submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
@@ -167,8 +169,74 @@ def doubled_wall(centroids, normals, original_V, original_F, reach, gap):
     return met.reshape(len(centroids), len(offsets)).any(axis=1)
 
 
+def beyond_intact_end(centroids, original_V, original_F, support, border_reach, min_cos=0.5):
+    """Which fill triangles lie in front of an intact part of the input's surface.
+
+    The nearest point of the input to each centroid is found. The triangle
+    lies in front of the input there when the offset from it is within 60
+    degrees (``min_cos``) of the outward normal; the input is intact there
+    when that face is on the symmetric support and farther than
+    `border_reach` from the input's open border. Such fill continues a wall
+    past where the input at the same angle shows it ending (a lip lower at
+    some angles than at others, which the profile's union over angles
+    carries all round) or spans the space in front of a wall (a plate across
+    the mouth): neither is missing material. Fill beyond a break is kept: its
+    nearest point is on the border, or off the support (a fracture face of a
+    closed scan); so is fill across a hole, which meets the hole's edge
+    edge on, not in front.
+
+    Parameters
+    ----------
+    centroids : (k, 3) float
+    original_V : (n, 3) float
+    original_F : (m, 3) int
+        The input, outward-oriented.
+    support : (n,) bool
+        The input's vertices on the symmetric support.
+    border_reach : float
+        Distance from the open border within which the input's surface is a break.
+    min_cos : float
+        Cosine of the widest angle between the offset and the normal.
+
+    Returns
+    -------
+    (k,) bool
+    """
+    # The pseudonormal (angle-weighted at a vertex, the mean at an edge): a point over a
+    # sharp lip's corner lies in front of it, not edge on to the wall below the corner.
+    _, face, closest, normals = igl.signed_distance(
+        np.ascontiguousarray(centroids, dtype=float), np.ascontiguousarray(original_V, dtype=float),
+        np.ascontiguousarray(original_F, dtype=np.int64),
+        sign_type=igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
+    offset = centroids - closest
+    distance = np.sqrt(np.einsum("ij,ij->i", offset, offset))
+    length = np.maximum(np.linalg.norm(normals, axis=1), 1e-300)
+    in_front = np.einsum("ij,ij->i", offset, normals) / length > min_cos * distance
+    intact = np.asarray(support, dtype=bool)[original_F[face]].all(axis=1)
+    on_border = boundary_edge_faces(original_F, len(original_V))
+    if on_border.any():
+        # Border edges sampled at a tenth of the reach: a point within the reach of the
+        # border is within about 1.05 times it of a sample.
+        ends = np.asarray(original_F)[:, [[1, 2], [2, 0], [0, 1]]][on_border]
+        samples = _edge_samples(original_V[ends[:, 0]], original_V[ends[:, 1]],
+                                0.1 * border_reach)
+        near, _ = cKDTree(samples).query(closest, distance_upper_bound=1.05 * border_reach)
+        intact &= ~np.isfinite(near)
+    return in_front & intact & (distance > 0)
+
+
+def _edge_samples(A, B, step):
+    """Points along the segments A[i] B[i] (k, 3), at most `step` apart, ends included."""
+    length = np.linalg.norm(B - A, axis=1)
+    count = np.maximum(np.ceil(length / max(step, 1e-300)).astype(np.int64), 1)
+    which = np.repeat(np.arange(len(A)), count + 1)
+    first = np.concatenate([[0], np.cumsum(count + 1)[:-1]])
+    t = (np.arange(len(which)) - first[which]) / count[which]
+    return A[which] + t[:, None] * (B[which] - A[which])
+
+
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
-               edge=None, covered=None):
+               edge=None, covered=None, support=None):
     """Which fill triangles contradict the input: the never-worse check.
 
     A fill triangle fails when its centroid
@@ -183,7 +251,9 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     - lies in a height range the profile only guessed (`Profile.guessed_heights`);
     - for a fill farther than `covered` from the input (the profile's), has
       the input's surface within the wall thickness along its normal, facing
-      the same way: it doubles a wall the input still has (`doubled_wall`).
+      the same way: it doubles a wall the input still has (`doubled_wall`);
+    - given the `support`, lies in front of an intact end or face of the
+      input's wall, away from its break (`beyond_intact_end`).
 
     Parameters
     ----------
@@ -203,16 +273,19 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         The distance from the input within which a revolved profile counts
         as covered (its fill lies farther); with a profile, turns on the
         doubled-wall test, whose steps are half this apart.
+    support : (n,) bool, optional
+        The original's vertices on the symmetric support; turns on the
+        intact-end test.
 
     Returns
     -------
     keep : (l,) bool
     counts : dict of str to int
         How many triangles failed each test ("inside wall", "outside
-        envelope", "overlap").
+        envelope", "overlap", "guessed", "doubles wall", "beyond intact end").
     """
     counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "guessed": 0,
-              "doubles wall": 0}
+              "doubles wall": 0, "beyond intact end": 0}
     if len(fill_F) == 0:
         return np.zeros(0, dtype=bool), counts
     if profile is not None:
@@ -248,6 +321,12 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
                                      original_V, original_F, thickness, 0.5 * covered)
         counts["doubles wall"] = int(doubles.sum())
         keep &= ~doubles
+    if support is not None:
+        beyond = np.zeros(len(keep), dtype=bool)
+        beyond[keep] = beyond_intact_end(centroids[keep], original_V, original_F, support,
+                                         thickness)
+        counts["beyond intact end"] = int(beyond.sum())
+        keep &= ~beyond
     if others is not None and len(others[1]):
         OV, OF = others
         sqr, face, _ = igl.point_mesh_squared_distance(centroids, OV, OF)

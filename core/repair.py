@@ -275,7 +275,8 @@ class Repairer:
                 made.profile = extract_profile(V, F, axis, self.support, rng=rng, validated=True)
             except ValueError as err:
                 made.notes.append(f"never-worse check without the envelope test ({err})")
-        keep, counts = check_fill(*made.fill, V, F, axis, made.profile, covered=covered)
+        keep, counts = check_fill(*made.fill, V, F, axis, made.profile, covered=covered,
+                                  support=self.support)
         made.fill = drop_small_parts(*made.fill, keep)
         note = describe_failures(counts, "fill")
         if note:

@@ -134,7 +134,8 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
 
     t = time.perf_counter()
     report(progress, 0.75, "auto repair: checking the copies")
-    keep, counts = check_fill(rotated.fill_V, rotated.fill_F, OV, OF, axis, profile, edge=edge)
+    keep, counts = check_fill(rotated.fill_V, rotated.fill_F, OV, OF, axis, profile, edge=edge,
+                              support=on_clean)
     RV, RF = drop_small_parts(rotated.fill_V, rotated.fill_F, keep)
     note = describe_failures(counts, "copy")
     if note:
@@ -153,7 +154,7 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         uncovered = sqr > (settings.fill_tolerance * diag) ** 2
         PV, PF, _ = submesh(SV, SF, uncovered)
         keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
-                                  covered=settings.fill_tolerance * diag)
+                                  covered=settings.fill_tolerance * diag, support=on_clean)
         PV, PF = drop_small_parts(PV, PF, keep)
         note = describe_failures(counts, "profile")
         if note:

@@ -250,3 +250,26 @@ def test_a_profile_that_took_a_handle_root_for_wall_adds_no_skin_beside_the_wall
     e_input = reference.score(broken.V, broken.F)
     assert reference.score(*result.repaired) >= e_input - 1e-4
     assert any("doubles wall" in note for note in result.notes), result.notes
+
+
+def test_a_jug_whose_lip_height_varies_gets_no_lip_where_its_own_is_lower():
+    """The pitcher's lip lies at 0.92-1.00 of its height depending on the angle; the
+    profile, the union over angles, carries the highest lip all round, so the revolved
+    fill added a band above the lower lip (benchmarks/base_inference.py, bottom cut at
+    0.15 of the height, true axis: E 0.805 in revolve mode against 0.816 for the input).
+    The fill check drops fill in front of the input's intact surface."""
+    from benchmarks.base_inference import base_up_direction, cut_bottom
+    from core.completion import CompletionReference
+    from core.repair import Repairer
+    from core.support import symmetric_support
+
+    intact = scan("pitcher_white")
+    up = base_up_direction(intact.V, intact.axis)
+    V, F = cut_bottom(intact.V, intact.F, intact.axis.point, up, 0.15)
+    reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=0)
+    e_input = reference.score(V, F)
+    repairer = Repairer(V, F, intact.axis, symmetric_support(V, intact.axis, F=F).mask)
+    for mode in ("revolve", "auto"):
+        result = repairer.run(mode=mode, rng=0)
+        assert reference.score(*result.repaired) >= e_input, mode
+        assert any("beyond intact end" in note for note in result.notes), result.notes

@@ -1,0 +1,101 @@
+"""The never-worse check drops fill past a lip that the input shows ending lower at its angle.
+
+A jug's lip is higher at some angles than at others; the profile, the union
+over angles, carries the highest lip all round. Revolved, it adds a band
+above the lower lip that the intact jug never had. The known answer: a cup
+whose lip height varies with the angle, with a hole knocked through its
+wall; the fill closes the hole and adds nothing above the lip at its angle.
+"""
+
+import numpy as np
+import pytest
+
+from core.axis import Axis
+from core.completion import completion_score
+from core.fill_check import beyond_intact_end
+from core.meshutil import submesh
+from core.repair import Repairer
+from core.repair_revolve import revolve_profile
+from core.support import symmetric_support
+
+HEIGHT = 2.0
+# The lip is 2.0 high at angle 0 and 1.6 opposite; the wall below 1.0 is level.
+LEVEL = 1.0
+
+
+def lip_height(theta):
+    """Height of the cup's lip at angles `theta` (k,)."""
+    return LEVEL + (HEIGHT - LEVEL) * (0.8 + 0.2 * np.cos(theta))
+
+
+def _subdivided(polygon, step):
+    points = []
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
+        n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
+        points.extend(a + (b - a) * t for t in np.arange(n) / n)
+    return np.asarray(points)
+
+
+def angle_and_height(P):
+    return np.arctan2(P[:, 2], P[:, 0]), P[:, 1]
+
+
+@pytest.fixture(scope="module")
+def cup():
+    """The intact cup, the cup with a hole through its wall, and the hole's faces."""
+    # Counter-clockwise (r, h) section: outer wall up, lip, inner wall down, floor.
+    section = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, HEIGHT], [0.9, HEIGHT], [0.9, 0.1],
+                        [0.0, 0.1]])
+    V, F = revolve_profile(_subdivided(section, 0.04), Axis(np.array([0.0, 1.0, 0.0]),
+                                                               np.zeros(3)), segments=120)
+    theta, h = angle_and_height(V)
+    above = h > LEVEL
+    V[above, 1] = LEVEL + (h[above] - LEVEL) * (lip_height(theta[above]) - LEVEL) / (HEIGHT - LEVEL)
+    centroid_theta, centroid_h = angle_and_height(V[F].mean(axis=1))
+    hole = (np.abs(centroid_theta - 2.0) < 0.4) & (np.abs(centroid_h - 0.6) < 0.3)
+    broken = submesh(V, F, ~hole)[:2]
+    return (V, F), broken, hole
+
+
+@pytest.fixture(scope="module")
+def repaired(cup):
+    _, (V, F), _ = cup
+    axis = Axis(np.array([0.0, 1.0, 0.0]), np.zeros(3))
+    repairer = Repairer(V, F, axis, symmetric_support(V, axis, F=F).mask)
+    return {mode: repairer.run(mode=mode, rng=0) for mode in ("revolve", "auto")}
+
+
+@pytest.mark.parametrize("mode", ["revolve", "auto"])
+def test_no_fill_above_the_lip_at_its_angle(cup, repaired, mode):
+    fill_V, fill_F = repaired[mode].fill
+    theta, h = angle_and_height(fill_V[fill_F].mean(axis=1))
+    above = h > lip_height(theta) + 0.02
+    assert above.sum() <= 0.01 * len(fill_F), f"{above.sum()} of {len(fill_F)} above the lip"
+
+
+@pytest.mark.parametrize("mode", ["revolve", "auto"])
+def test_the_hole_is_filled_and_the_score_not_below_the_input(cup, repaired, mode):
+    (V, F), (BV, BF), hole = cup
+    fill_V, fill_F = repaired[mode].fill
+    theta, h = angle_and_height(fill_V[fill_F].mean(axis=1))
+    over_hole = (np.abs(theta - 2.0) < 0.4) & (np.abs(h - 0.6) < 0.3)
+    assert over_hole.sum() > 0.5 * hole.sum()
+    before = completion_score(V, F, BV, BF, n_points=100_000, rng=0)
+    after = completion_score(V, F, *repaired[mode].repaired, n_points=100_000, rng=0)
+    assert after > before
+
+
+def test_fill_in_front_of_an_intact_face_is_beyond_it_and_at_a_break_is_not():
+    # Two unit squares side by side in z = 0, facing +z: the left one on the support.
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [2, 1, 0.0]])
+    F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    support = np.array([True, True, True, True, False, False])
+    points = np.array([[0.3, 0.5, 0.3],    # above the supported square's middle
+                       [0.3, 0.5, -0.3],   # behind it
+                       [-0.5, 0.5, 0.05],  # beside it, edge on
+                       [1.7, 0.5, 0.3]])   # above the square off the support
+    # Every edge is on the open border but the shared one: within a reach of 0.1 of it
+    # the square is a break, from 0.3 of the border on it is intact.
+    assert beyond_intact_end(points, V, F, support, 0.1).tolist() == [True, False, False,
+                                                                        False]
+    assert not beyond_intact_end(points, V, F, support, 0.35).any()
