@@ -181,9 +181,11 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     some angles than at others, which the profile's union over angles
     carries all round) or spans the space in front of a wall (a plate across
     the mouth): neither is missing material. Fill beyond a break is kept: its
-    nearest point is on the border, or off the support (a fracture face of a
-    closed scan); so is fill across a hole, which meets the hole's edge
-    edge on, not in front.
+    nearest point is on the border; so is fill across a hole, which meets the
+    hole's edge edge on, not in front. An input without a border (a closed
+    scan of a broken pot) has its breaks as surface too, on the support
+    like the wall they cut through, so nothing there tells an intact end
+    from a break: no triangle is dropped.
 
     Parameters
     ----------
@@ -202,6 +204,9 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     -------
     (k,) bool
     """
+    on_border = boundary_edge_faces(original_F, len(original_V))
+    if not on_border.any():
+        return np.zeros(len(centroids), dtype=bool)
     # The pseudonormal (angle-weighted at a vertex, the mean at an edge): a point over a
     # sharp lip's corner lies in front of it, not edge on to the wall below the corner.
     _, face, closest, normals = igl.signed_distance(
@@ -213,16 +218,12 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     length = np.maximum(np.linalg.norm(normals, axis=1), 1e-300)
     in_front = np.einsum("ij,ij->i", offset, normals) / length > min_cos * distance
     intact = np.asarray(support, dtype=bool)[original_F[face]].all(axis=1)
-    on_border = boundary_edge_faces(original_F, len(original_V))
-    if on_border.any():
-        # Border edges sampled at a tenth of the reach: a point within the reach of the
-        # border is within about 1.05 times it of a sample.
-        ends = np.asarray(original_F)[:, [[1, 2], [2, 0], [0, 1]]][on_border]
-        samples = _edge_samples(original_V[ends[:, 0]], original_V[ends[:, 1]],
-                                0.1 * border_reach)
-        near, _ = cKDTree(samples).query(closest, distance_upper_bound=1.05 * border_reach)
-        intact &= ~np.isfinite(near)
-    return in_front & intact & (distance > 0)
+    # Border edges sampled at a tenth of the reach: a point within the reach of the
+    # border is within about 1.05 times it of a sample.
+    ends = np.asarray(original_F)[:, [[1, 2], [2, 0], [0, 1]]][on_border]
+    samples = _edge_samples(original_V[ends[:, 0]], original_V[ends[:, 1]], 0.1 * border_reach)
+    near, _ = cKDTree(samples).query(closest, distance_upper_bound=1.05 * border_reach)
+    return in_front & intact & ~np.isfinite(near) & (distance > 0)
 
 
 def _edge_samples(A, B, step):
@@ -253,7 +254,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
       the input's surface within the wall thickness along its normal, facing
       the same way: it doubles a wall the input still has (`doubled_wall`);
     - given the `support`, lies in front of an intact end or face of the
-      input's wall, away from its break (`beyond_intact_end`).
+      input's wall, away from its break, which an input with an open
+      border shows (`beyond_intact_end`).
 
     Parameters
     ----------

@@ -9,6 +9,7 @@ wall; the fill closes the hole and adds nothing above the lip at its angle.
 
 import numpy as np
 import pytest
+from helpers import sphere_mesh
 
 from core.axis import Axis
 from core.completion import completion_score
@@ -99,3 +100,9 @@ def test_fill_in_front_of_an_intact_face_is_beyond_it_and_at_a_break_is_not():
     assert beyond_intact_end(points, V, F, support, 0.1).tolist() == [True, False, False,
                                                                         False]
     assert not beyond_intact_end(points, V, F, support, 0.35).any()
+
+
+def test_a_closed_input_shows_no_break_so_nothing_is_beyond_an_intact_end():
+    V, F = sphere_mesh(3)
+    points = np.array([[0.0, 0.0, 1.5], [1.2, 0.0, 0.0]])
+    assert not beyond_intact_end(points, V, F, np.ones(len(V), dtype=bool), 0.01).any()
