@@ -17,7 +17,9 @@ extraction works on an occupancy image of those (r, h) samples:
    surface and bridges an open end) and hole-filled; the largest component
    is the section; a stretch thinner than 0.6 wall thicknesses (a wall seen
    from one side only) is given the wall thickness behind its samples, and
-   separate parts are joined by straight walls across the gaps; a base
+   separate parts are joined by walls
+   across the gaps, except across what lines of sight between two surfaces
+   show as air (the hollow of a foot ring); a base
    that stops short of the axis (its centre broken away) is continued
    horizontally to the axis, where its lowest rows cross a floor rather
    than the cut end of a wall;
@@ -51,6 +53,10 @@ MAX_BRIDGE = 0.3
 # A base inferred below the lowest surviving wall lies at most this share of the
 # surviving height further down.
 BASE_DEPTH = 0.15
+# A bridge between section parts more than this share of which the surviving surface
+# shows as air (lines of sight between two surfaces cross it) joins nothing: the part
+# is dropped. A bridge less empty is made without its empty pixels.
+MAX_EMPTY_BRIDGE = 2.0 / 3.0
 
 
 @dataclass
@@ -348,6 +354,122 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, min_samples=20):
     return ndimage.binary_fill_holes(section | added), int(on_thin.sum())
 
 
+def _pixels_along(image, start, toward, steps):
+    """Column, row and whether inside `image` of the points start + steps * toward, (k, s)."""
+    at = start[:, None, :] + steps[..., None] * toward[:, None, :]
+    col, row = np.floor(at[..., 0]).astype(np.int64), np.floor(at[..., 1]).astype(np.int64)
+    inside = (col >= 0) & (col < image.shape[1]) & (row >= 0) & (row < image.shape[0])
+    solid = np.zeros(inside.shape, dtype=bool)
+    solid[inside] = image[row[inside], col[inside]]
+    return col, row, inside, solid
+
+
+def _sight_lines(image, start, toward, n_steps, block=64):
+    """Where each line start + step * toward (half-pixel steps) leaves `image` and meets it again.
+
+    Lines are followed a block of steps at a time, and dropped once they
+    meet the image's region again or leave the image. Returns the first
+    step outside the region and the first step back in, (k,) int each; -1
+    where the line leaves the image first or meets nothing within `n_steps`.
+    """
+    k = len(start)
+    exits, ends = np.full(k, -1), np.full(k, -1)
+    active = np.arange(k)
+    for first in range(0, n_steps, block):
+        if len(active) == 0:
+            break
+        step = np.arange(first, min(first + block, n_steps))
+        _, _, inside, solid = _pixels_along(image, start[active], toward[active],
+                                            0.5 * (step[None, :] + 1))
+        never = n_steps
+        out = exits[active]
+        first_out = np.where(~solid, step, never).min(axis=1)
+        out = np.where((out < 0) & (first_out < never), first_out, out)
+        exits[active] = out
+        met = np.where(solid & (out[:, None] >= 0) & (step > out[:, None]), step, never).min(axis=1)
+        gone = np.where(~inside, step, never).min(axis=1)
+        done = (met < never) | (gone < never)
+        reached = active[(met < gone) & done]
+        ends[reached] = met[(met < gone) & done]
+        active = active[~done]
+    exits[ends < 0] = -1
+    return exits, ends
+
+
+def seen_empty(right, grid, rh, n2, reach, max_rays=8000, chunk=500):
+    """The pixels of the half-plane that the surviving surface shows as empty.
+
+    A surface of revolution's normal lies in its meridian plane, so in the
+    half-plane a sample's outward normal is a straight line of sight. Where
+    it leaves the section and meets the section again within `reach`, it
+    runs through air from one surface to another (the space between a foot
+    ring and the wall): no material can lie there at any angle, since the
+    surfaces at either end would then not face it. A line that leaves the
+    image or meets nothing shows nothing; one that crosses the axis (the
+    half-plane is mirrored across it) runs through the vessel's far side,
+    where it may pass a band of wall lost all round, and counts only if it
+    meets the far side of the section part it started from. Needs
+    consistently oriented normals; without them nothing is shown empty.
+
+    Parameters
+    ----------
+    right : (ny, nx) bool
+        The section (right half, row = height, column = radius) as the
+        samples close it, before any part is bridged.
+    grid : SectionGrid
+    rh : (n, 2) float
+        Samples (r, h).
+    n2 : (n, 2) float
+        Their in-plane normals.
+    reach : float
+        Longest line of sight followed.
+    max_rays : int
+        At most this many samples (evenly spread through `rh`) cast a line.
+    chunk : int
+        Lines whose pixels are marked at once (memory).
+
+    Returns
+    -------
+    (ny, nx) bool
+        Pixels on a line of sight between two surfaces, outside `right`.
+    """
+    sign = outward_sign(rh, n2)
+    length = np.linalg.norm(n2, axis=1)
+    usable = np.flatnonzero(length > 0.5)
+    if sign == 0 or len(usable) == 0:
+        return np.zeros(right.shape, dtype=bool)
+    usable = usable[np.unique(np.linspace(0, len(usable) - 1, max_rays).astype(np.int64))]
+    nx = right.shape[1]
+    # The mirrored image: column nx + c and nx - 1 - c both hold radius column c.
+    parts, _ = ndimage.label(right)
+    parts = np.hstack([parts[:, ::-1], parts])
+    pixel = grid.pixel
+    start = np.stack([nx + rh[usable, 0] / pixel, (rh[usable, 1] - grid.h0) / pixel], axis=1)
+    toward = sign * n2[usable] / length[usable, None]
+    # Half-pixel steps: a line cannot pass a wall of the section between two steps.
+    exits, ends = _sight_lines(parts > 0, start, toward, int(np.ceil(2.0 * reach / pixel)))
+    # Past the axis a line runs through the vessel's far side, where it may pass a band
+    # lost all round: only a line that meets the far side of its own part counts there.
+    col, row, _, _ = _pixels_along(parts > 0, start, toward,
+                                   0.5 * (np.maximum(ends, 0) + 1)[:, None])
+    met = parts[row[:, 0].clip(0, parts.shape[0] - 1), col[:, 0].clip(0, 2 * nx - 1)]
+    own = parts[np.floor(start[:, 1]).astype(np.int64), np.floor(start[:, 0]).astype(np.int64)]
+    ends[(col[:, 0] < nx) & (met != own)] = -1
+    seen = np.zeros(parts.shape, dtype=bool)
+    lines = np.flatnonzero(ends > exits)
+    for first in range(0, len(lines), chunk):
+        line = lines[first:first + chunk]
+        count = ends[line] - exits[line]
+        which = np.repeat(line, count)
+        step = exits[which] + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        col, row, _, _ = _pixels_along(parts, start[which], toward[which],
+                                       0.5 * (step[:, None] + 1))
+        seen[row.ravel(), col.ravel()] = True
+    # Neighbouring lines pass a pixel or two apart: the pixels between them are swept too.
+    seen = ndimage.binary_closing(seen)
+    return (seen[:, nx:] | seen[:, :nx][:, ::-1]) & ~right
+
+
 def _wall_end(B, rows, end_row, thickness):
     """Outer edge column at `end_row`, wall width and slope (columns per row) over `rows`.
 
@@ -487,7 +609,25 @@ def _smooth_bridge(below, above, thickness):
     return _fill_rows(below.shape, rows, inner, outer)
 
 
-def bridge_parts(B, thickness, min_share=0.05):
+def _mostly_air(bridge, empty):
+    """Whether over `MAX_EMPTY_BRIDGE` of the pixels of `bridge` are shown `empty` (None: no)."""
+    return empty is not None and bridge.any() and empty[bridge].mean() > MAX_EMPTY_BRIDGE
+
+
+def _without_air(bridge, empty, ends):
+    """The pixels of `bridge` not shown empty, without the bits left cut off from `ends`.
+
+    `bridge`, `empty` and `ends` are (ny, nx) bool; `empty` None keeps the bridge whole.
+    """
+    if empty is None:
+        return bridge
+    kept = bridge & ~empty
+    labels, _ = ndimage.label(kept | ends)
+    touching = np.unique(labels[ends])
+    return kept & np.isin(labels, touching[touching > 0])
+
+
+def bridge_parts(B, thickness, min_share=0.05, empty=None):
     """Join the sizeable separate parts of a section into one, across the gaps between them.
 
     A band of the vessel that is missing at every angle splits the section.
@@ -497,7 +637,13 @@ def bridge_parts(B, thickness, min_share=0.05):
     the interpolated thickness (`_smooth_bridge`); otherwise, or where an end
     shows no wall to follow, by the convex hull of the two facing ends (the
     pixels of each within the gap plus 1.5 `thickness` of the other): a
-    straight wall across the gap. Smaller parts are dropped.
+    straight wall across the gap. Smaller parts are dropped. A straight
+    wall leaves out what the surface shows as air (`empty`, see
+    `seen_empty`); a part that it would join mostly across air (a floor on a
+    cone inside a foot ring's hollow, joined to the wall only below the
+    break), or only across it, is dropped: the hollow is not closed. A
+    smooth wall continues walls seen on both sides of a band lost all round,
+    which lines of sight through the lost band cannot disprove: it is kept.
 
     Returns
     -------
@@ -552,10 +698,16 @@ def bridge_parts(B, thickness, min_share=0.05):
             inside = Delaunay(ends).find_simplex(box) >= 0
         except QhullError:  # the ends are collinear: the pixels themselves bridge
             inside = np.zeros(len(box), dtype=bool)
-        result |= part
-        result[box[inside, 0], box[inside, 1]] = True
+        hull = np.zeros_like(result)
+        hull[box[inside, 0], box[inside, 1]] = True
+        if _mostly_air(hull & ~result & ~part, empty):
+            continue
+        joined = result | part | _without_air(hull, empty, result | part)
+        if empty is not None and ndimage.label(joined)[1] > 1:
+            continue  # no wall joins the part to the section but across air
+        result = joined
         gaps.append((gap, "straight", span))
-    return result, gaps, n_labels - 1 - len(big)
+    return result, gaps, n_labels - 1 - len(gaps)
 
 
 def extend_base_to_axis(B, max_gap, near_bottom, reach, thickness):
@@ -860,10 +1012,17 @@ def _closed_section(rh, n2, thickness, pixel, notes):
     return section[:, half:], grid
 
 
-def _join_parts(right, grid, thickness, diag, notes):
-    """Bridge the section's separate parts (`bridge_parts`); returns it and the guessed heights."""
+def _join_parts(right, grid, thickness, diag, notes, rh=None, n2=None):
+    """Bridge the section's separate parts (`bridge_parts`); returns it and the guessed heights.
+
+    With the samples `rh` and normals `n2`, no bridge is made across what
+    they show as air (`seen_empty`).
+    """
     pixel = grid.pixel
-    right, gaps, dropped = bridge_parts(right, thickness / pixel)
+    empty = None
+    if rh is not None and ndimage.label(right)[1] > 1:
+        empty = seen_empty(right, grid, rh, n2, diag)
+    right, gaps, dropped = bridge_parts(right, thickness / pixel, empty=empty)
     guessed = []
     for gap, how, span in gaps:
         wall = ("a smooth wall of interpolated thickness" if how == "smooth"
@@ -880,7 +1039,8 @@ def _join_parts(right, grid, thickness, diag, notes):
                 f"{guessed[-1][0]:.4g} to {guessed[-1][1]:.4g} are a guess"
             )
     if dropped:
-        notes.append(f"dropped {dropped} small separate section parts")
+        notes.append(f"dropped {dropped} separate section parts (small, or joined only "
+                     "across what the surface shows as air)")
     return right, np.asarray(guessed, dtype=float).reshape(-1, 2)
 
 
@@ -1006,7 +1166,7 @@ def extract_profile(
     rh, n2, thickness, pixel, coverage = _half_plane_samples(Vc, Fc, axis, n_samples, diag,
                                                              rng, notes)
     right, grid = _closed_section(rh, n2, thickness, pixel, notes)
-    right, guessed = _join_parts(right, grid, thickness, diag, notes)
+    right, guessed = _join_parts(right, grid, thickness, diag, notes, rh, n2)
     right, grid, has_base, has_rim = _base_and_rim(right, grid, rh[:, 0].max(), thickness,
                                                    complete_base, notes)
     polygon = _trace_polygon(right, grid, rh, spacing)
