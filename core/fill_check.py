@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import igl
 import numpy as np
+from scipy.sparse import coo_matrix, csgraph
 from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
@@ -185,7 +186,8 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     hole's edge edge on, not in front. An input without a border (a closed
     scan of a broken pot) has its breaks as surface too, on the support
     like the wall they cut through, so nothing there tells an intact end
-    from a break: no triangle is dropped.
+    from a break: no triangle is dropped. Pinholes do not count as a border
+    (`break_border_edges`).
 
     Parameters
     ----------
@@ -204,8 +206,8 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     -------
     (k,) bool
     """
-    on_border = boundary_edge_faces(original_F, len(original_V))
-    if not on_border.any():
+    ends = break_border_edges(original_V, original_F, border_reach)
+    if len(ends) == 0:
         return np.zeros(len(centroids), dtype=bool)
     # The pseudonormal (angle-weighted at a vertex, the mean at an edge): a point over a
     # sharp lip's corner lies in front of it, not edge on to the wall below the corner.
@@ -220,10 +222,27 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     intact = np.asarray(support, dtype=bool)[original_F[face]].all(axis=1)
     # Border edges sampled at a tenth of the reach: a point within the reach of the
     # border is within about 1.05 times it of a sample.
-    ends = np.asarray(original_F)[:, [[1, 2], [2, 0], [0, 1]]][on_border]
     samples = _edge_samples(original_V[ends[:, 0]], original_V[ends[:, 1]], 0.1 * border_reach)
     near, _ = cKDTree(samples).query(closest, distance_upper_bound=1.05 * border_reach)
     return in_front & intact & ~np.isfinite(near) & (distance > 0)
+
+
+def break_border_edges(V, F, reach):
+    """The open border edges of (V, F) on loops long enough to be a break, (k, 2) int.
+
+    A loop shorter than the circumference of a circle of radius `reach` (a
+    pinhole where cleaning dropped a degenerate face of a closed scan) has
+    lost no wall: it leaves the input as closed as it was.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    ends = F[:, [[1, 2], [2, 0], [0, 1]]][boundary_edge_faces(F, len(V))]
+    if len(ends) == 0:
+        return ends.reshape(0, 2)
+    graph = coo_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(len(V),) * 2)
+    _, loop = csgraph.connected_components(graph, directed=True, connection="weak")
+    length = np.linalg.norm(V[ends[:, 0]] - V[ends[:, 1]], axis=1)
+    loop_length = np.bincount(loop[ends[:, 0]], weights=length)
+    return ends[loop_length[loop[ends[:, 0]]] >= 2.0 * np.pi * reach]
 
 
 def _edge_samples(A, B, step):

@@ -106,3 +106,17 @@ def test_a_closed_input_shows_no_break_so_nothing_is_beyond_an_intact_end():
     V, F = sphere_mesh(3)
     points = np.array([[0.0, 0.0, 1.5], [1.2, 0.0, 0.0]])
     assert not beyond_intact_end(points, V, F, np.ones(len(V), dtype=bool), 0.01).any()
+
+
+def test_a_pinhole_is_no_break_but_a_lost_cap_is():
+    # A closed scan whose cleaning dropped one degenerate face keeps a pinhole: its breaks
+    # are still surface, so nothing may be dropped as beyond an intact end.
+    V, F = sphere_mesh(3)
+    support = np.ones(len(V), dtype=bool)
+    in_front = np.array([[1.2, 0.0, 0.0]])
+    top = np.argmax(V[F].mean(axis=1)[:, 2])
+    pinhole = np.delete(F, top, axis=0)
+    assert not beyond_intact_end(in_front, V, pinhole, support, 0.2).any()
+    # A cap lost at the top is a break: the wall away from it is intact.
+    capped = F[V[F].mean(axis=1)[:, 2] < 0.8]
+    assert beyond_intact_end(in_front, V, capped, support, 0.2).all()
