@@ -4,8 +4,8 @@ Intact solid pots from `devtools.synthetic` (vase, bowl, bottle, jar; without
 and with a handle; irregular triangulation, about 50k vertices) are damaged
 in two ways: chunks knocked out (`break_pot`, three levels) and the damage
 of issue 11, made by other breaking processes: a band lost all the way round
-(`break_band`: a neck with a lip sherd left, a base with a foot sherd left, a
-base with nothing below) and several sherds lost (`shatter_pot`). All these
+(`break_band`: a neck with a lip sherd left or nothing left, a base with a foot
+sherd left or nothing below) and several sherds lost (`shatter_pot`). All these
 leave the break open, as a scan of the surface alone would; the "fractured"
 rows are closed broken pots, as real broken pots are scanned with their break
 faces (`fracture_pot`: fragments subtracted by an exact boolean). Each broken
@@ -87,6 +87,8 @@ DAMAGE = {
                          lambda pot, seed: fracture_pot(pot, 3, 0.18, rng=seed)),
 }
 BAND_ROWS = ["neck + lip sherd", "neck", "base + foot sherd", "base"]
+# Band rows with nothing left beyond the band: no surface shows where the vessel ended.
+NOTHING_LEFT_ROWS = ["neck", "base"]
 # Modes whose settings have `complete_base` (rotate has no profile).
 PROFILE_MODES = ("auto", "revolve")
 
@@ -99,6 +101,7 @@ def add_base_rows(heights):
         DAMAGE[name] = (f"band 0-{height:g} lost, nothing below",
                         lambda pot, seed, h=height: break_band(pot, -0.06, h, rng=seed))
         BAND_ROWS.append(name)
+        NOTHING_LEFT_ROWS.append(name)
         names.append(name)
     return names
 
@@ -372,8 +375,9 @@ def main():
     errors = [r[f"error_{m}"] for r in all_rows for m in MODES if f"error_{m}" in r]
     axis_errors = [r["axis_error"] for r in all_rows if "axis_error" in r]
     no_axis = sum(bool(r.get("no_axis")) for r in all_rows)
-    band = [won_back(r["e_auto"], r["e_input"]) for (level, _), rows in results.items()
-            if level in BAND_ROWS for r in rows]
+    band = {left: [won_back(r["e_auto"], r["e_input"]) for (level, _), rows in results.items()
+                   if level in BAND_ROWS and (level in NOTHING_LEFT_ROWS) != left for r in rows]
+            for left in (True, False)}
     closed = [r for r in all_rows if r.get("input_closed") and f"watertight_{MODES[0]}" in r]
     watertight = {m: sum(bool(r[f"watertight_{m}"]) for r in closed) for m in MODES}
     machine = (f"{os.cpu_count()} cores ({platform.machine()}), Python "
@@ -410,8 +414,10 @@ def main():
             "",
             "Repairs below their input: "
             + ", ".join(f"{m} {below[m]}" for m in MODES) + f" (of {len(all_rows)} each).",
-            *([f"Auto on the band-loss rows: median won back {median(band):.2f}."]
-              if band else []),
+            *([f"Auto on the band-loss rows with a sherd left beyond the band: median won "
+               f"back {median(band[True]):.2f}."] if band[True] else []),
+            *([f"Auto on the band-loss rows with nothing left beyond the band: median won "
+               f"back {median(band[False]):.2f}."] if band[False] else []),
             *(["Stitched outputs watertight where the input was closed: "
                + ", ".join(f"{m} {watertight[m]}/{len(closed)}" for m in MODES) + "."]
               if closed else []),
