@@ -19,7 +19,7 @@ from scipy.sparse import coo_matrix, csgraph
 from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
-from .meshutil import boundary_edge_faces, occupancy, submesh
+from .meshutil import boundary_edge_faces, occupancy, ragged_ranges, submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
@@ -249,9 +249,8 @@ def _edge_samples(A, B, step):
     """Points along the segments A[i] B[i] (k, 3), at most `step` apart, ends included."""
     length = np.linalg.norm(B - A, axis=1)
     count = np.maximum(np.ceil(length / max(step, 1e-300)).astype(np.int64), 1)
-    which = np.repeat(np.arange(len(A)), count + 1)
-    first = np.concatenate([[0], np.cumsum(count + 1)[:-1]])
-    t = (np.arange(len(which)) - first[which]) / count[which]
+    which, local = ragged_ranges(count + 1)
+    t = local / count[which]
     return A[which] + t[:, None] * (B[which] - A[which])
 
 

@@ -56,7 +56,7 @@ from scipy.stats import t as student_t
 
 from .axis import Axis
 from .fps import farthest_point_sampling
-from .meshutil import values_on_clean, vertex_areas
+from .meshutil import ragged_ranges, values_on_clean, vertex_areas
 from .orientation import (
     Orientation,
     angular_coverage,
@@ -231,8 +231,8 @@ def _densify(points, step, closed):
         P, Q = P[:-1], Q[:-1]
     length = np.linalg.norm(Q - P, axis=1)
     count = np.maximum(1, np.ceil(length / step).astype(int))
-    edge = np.repeat(np.arange(len(P)), count)
-    t = (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)) / count[edge]
+    edge, local = ragged_ranges(count)
+    t = local / count[edge]
     dense = P[edge] + t[:, None] * (Q[edge] - P[edge])
     return dense if closed else np.concatenate([dense, points[-1:]])
 
@@ -441,8 +441,8 @@ def centred_on_samples(profile, rh):
     step = 0.25 * profile.pixel
     edge = np.roll(P, -1, axis=0) - P
     count = np.maximum(1, np.ceil(np.linalg.norm(edge, axis=1) / step).astype(int))
-    which = np.repeat(np.arange(len(P)), count)
-    t = (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)) / count[which]
+    which, local = ragged_ranges(count)
+    t = local / count[which]
     dense = P[which] + t[:, None] * edge[which]
     normal = np.stack([edge[which, 1], -edge[which, 0]], axis=1)
     normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)

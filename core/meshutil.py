@@ -309,6 +309,27 @@ def split_long_triangles(V, F, max_edge):
     return V, np.concatenate(short)
 
 
+def ragged_ranges(counts):
+    """The run and the place in it of each element of runs `counts` long, one after another.
+
+    Parameters
+    ----------
+    counts : (k,) int
+        Length of each run.
+
+    Returns
+    -------
+    run : (counts.sum(),) int
+        Which run each element belongs to.
+    local : (counts.sum(),) int
+        Its place in that run, from 0.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    run = np.repeat(np.arange(len(counts)), counts)
+    local = np.arange(len(run)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return run, local
+
+
 def boundary_edge_faces(F, n):
     """Which edges of each face lie on the mesh boundary.
 

@@ -43,7 +43,7 @@ from scipy import interpolate, ndimage
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .axis import Axis, frame_from_axis
-from .meshutil import values_on_clean
+from .meshutil import ragged_ranges, values_on_clean
 from .validate import mesh_scale, validated_mesh
 
 ANGLE_BINS = 48
@@ -460,8 +460,9 @@ def seen_empty(right, grid, rh, n2, reach, max_rays=8000, chunk=500):
     for first in range(0, len(lines), chunk):
         line = lines[first:first + chunk]
         count = ends[line] - exits[line]
-        which = np.repeat(line, count)
-        step = exits[which] + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        run, local = ragged_ranges(count)
+        which = line[run]
+        step = exits[which] + local
         col, row, _, _ = _pixels_along(parts, start[which], toward[which],
                                        0.5 * (step[:, None] + 1))
         seen[row.ravel(), col.ravel()] = True

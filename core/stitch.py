@@ -27,7 +27,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .meshutil import is_watertight, longest_edges_squared, occupancy, signed_volume
+from .meshutil import (
+    is_watertight,
+    longest_edges_squared,
+    occupancy,
+    ragged_ranges,
+    signed_volume,
+)
 from .piece import missing_piece, piece_voxel
 from .progress import report, sub_progress
 from .validate import degenerate_faces
@@ -183,9 +189,8 @@ def closed_inside_grid(V, F, axes):
 
 def _line_crossings(corners, lo, span, per_face, faces, counts):
     """Crossings of `faces` with the grid lines over them: line index, stop index, sign."""
-    face = np.repeat(faces, per_face[faces])
-    local = np.arange(len(face)) - np.repeat(np.cumsum(per_face[faces]) - per_face[faces],
-                                             per_face[faces])
+    run, local = ragged_ranges(per_face[faces])
+    face = faces[run]
     j = lo[face, 0] + local // span[face, 1]
     k = lo[face, 1] + local % span[face, 1]
     A, B, C = corners[face, 0], corners[face, 1], corners[face, 2]

@@ -10,6 +10,7 @@ from core.meshutil import (
     frame_from_direction,
     is_watertight,
     occupancy,
+    ragged_ranges,
     signed_volume,
     split_long_triangles,
     submesh,
@@ -175,3 +176,9 @@ def test_values_on_clean_take_the_largest_of_the_merged_vertices():
     np.testing.assert_allclose(values_on_clean(weights, vertex_map, 3), [0.7, 0.5, 0.1])
     with pytest.raises(ValueError, match="one value per input vertex"):
         values_on_clean(mask[:4], vertex_map, 3)
+
+
+def test_ragged_ranges_number_each_run_from_zero_and_skip_empty_runs():
+    run, local = ragged_ranges([2, 0, 3])
+    assert run.tolist() == [0, 0, 2, 2, 2]
+    assert local.tolist() == [0, 1, 0, 1, 2]
