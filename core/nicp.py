@@ -155,6 +155,81 @@ def _landmarks(landmarks, vertex_map):
     return mapped, points
 
 
+class _NormalMatrix:
+    """The normal matrix on its fixed sparsity, filled anew at every inner iteration.
+
+    The matrix is kron(stiffness Laplacian, diag(G2)) plus each vertex's 4 x 4
+    data block plus the damping on the diagonal. Only the values change during
+    a run, so the pattern and where each term's entries go in it are found
+    once; the values are summed term by term in the order the three sparse
+    matrices would be added, so the matrix is the same to the bit.
+
+    Parameters
+    ----------
+    laplacian : (n, n) sparse csr
+        The edge stiffness operator (canonical: sorted, no duplicates).
+    G2 : (4,) float
+        Weights of the four rows of a transform in the stiffness term.
+    """
+
+    def __init__(self, laplacian, G2):
+        n = laplacian.shape[0]
+        size = 4 * n
+        self.shape = (size, size)
+        self._laplacian_values = laplacian.data
+        self._G2 = G2
+        lap_rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(laplacian.indptr))
+        lap_cols = laplacian.indices.astype(np.int64)
+        k = np.arange(4)
+        stiffness_keys = ((4 * lap_rows[:, None] + k) * size + 4 * lap_cols[:, None] + k).ravel()
+        # Data block of vertex i: rows 4i..4i+3 by columns 4i..4i+3, row-major.
+        block_rows = np.repeat(4 * np.arange(n, dtype=np.int64), 16) + np.tile(np.repeat(k, 4), n)
+        block_cols = np.repeat(4 * np.arange(n, dtype=np.int64), 16) + np.tile(np.tile(k, 4), n)
+        block_keys = block_rows * size + block_cols
+        diagonal_keys = np.arange(size, dtype=np.int64) * (size + 1)
+        keys = np.unique(np.concatenate([stiffness_keys, block_keys, diagonal_keys]))
+        index_type = np.int32 if len(keys) < 2**31 else np.int64
+        self.indices = (keys % size).astype(index_type)
+        self.indptr = np.r_[0, np.cumsum(np.bincount(keys // size, minlength=size))].astype(
+            index_type)
+        self._stiffness_slots = np.searchsorted(keys, stiffness_keys)
+        self._block_slots = np.searchsorted(keys, block_keys)
+        self._diagonal_slots = np.searchsorted(keys, diagonal_keys)
+
+    def stiffness_values(self, scale):
+        """kron(scale * laplacian, diag(G2)), one stiffness step's term, on the pattern.
+
+        Returns
+        -------
+        (nnz,) float
+            The term's value at each entry of the pattern (zero where it has none).
+        """
+        values = np.zeros(len(self.indices))
+        values[self._stiffness_slots] = ((self._laplacian_values * scale)[:, None]
+                                         * self._G2).ravel()
+        return values
+
+    def matrix(self, stiffness_values, c, Vh, damping):
+        """The normal matrix (4n, 4n) sparse csr.
+
+        Parameters
+        ----------
+        stiffness_values : (nnz,) float
+            From `stiffness_values`.
+        c : (n,) float
+            Data weight of each vertex.
+        Vh : (n, 4) float
+            Homogeneous source vertices.
+        damping : (n,) float
+            Pull towards the previous iterate, per vertex.
+        """
+        data = stiffness_values.copy()
+        weighted = c[:, None] * Vh
+        data[self._block_slots] += (weighted[:, :, None] * Vh[:, None, :]).ravel()
+        data[self._diagonal_slots] += np.repeat(damping, 4)
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
 class NonRigidICP:
     """Register a source mesh onto a target surface by optimal-step non-rigid ICP.
 
@@ -257,10 +332,7 @@ class NonRigidICP:
         self._area, self._laplacian = _area_and_stiffness(V, source.F)
         self._Vh = np.c_[V, np.ones(n)]
         self._G2 = np.array([1.0, 1.0, 1.0, self.gamma**2])
-        # Data-block sparsity: vertex i couples its own four rows only.
-        rows = np.repeat(4 * np.arange(n), 16) + np.tile(np.repeat(np.arange(4), 4), n)
-        cols = np.repeat(4 * np.arange(n), 16) + np.tile(np.tile(np.arange(4), 4), n)
-        self._block_index = (rows, cols)
+        self._normal = _NormalMatrix(self._laplacian, self._G2)
 
         self._landmark_index, points = _landmarks(landmarks, source.vertex_map)
         self._landmark_points = (points - self._centre) / self._scale
@@ -273,7 +345,8 @@ class NonRigidICP:
         )
         self.transforms = None
         self.weights = None
-        self.distances = None
+        self._deformed = None
+        self._distances = None
         self.iterations = []
         self.timings = {"setup": time.perf_counter() - t0}
 
@@ -299,6 +372,18 @@ class NonRigidICP:
         return sqrD * self._scale**2, face, closest * self._scale + self._centre
 
     @property
+    def distances(self):
+        """(n_input,) float: distance of each deformed source vertex to the target.
+
+        Inf where no face uses the vertex; None before `run`. Looked up on first
+        use: the registration itself only needs those of the vertices near the target.
+        """
+        if self._distances is None and self._deformed is not None:
+            sqrD, _, _ = self._tree.squared_distance(self._TV, self._TF, self._deformed)
+            self._distances = self._source.to_input(np.sqrt(sqrD) * self._scale, fill=np.inf)
+        return self._distances
+
+    @property
     def target_normals(self):
         """(q, 3) float: unit normals of the target's faces."""
         return self._target_normals
@@ -308,18 +393,30 @@ class NonRigidICP:
         """(q, 3) bool, `boundary_edge_faces` of the target; None without `exclude_boundary`."""
         return self._target_boundary
 
-    def _correspondences(self, P):
-        """Closest target points of `P` (n, 3) and their weights (n,) in {0, 1}."""
-        sqrD, face, closest = self._tree.squared_distance(self._TV, self._TF, P)
-        distance = np.sqrt(sqrD)
+    def _correspondences(self, P, lower=None):
+        """Closest target points of `P` (n, 3), their weights (n,) in {0, 1} and distances (n,).
+
+        `lower` (n,) float, optional, bounds each vertex's distance to the
+        target from below: vertices whose bound exceeds `max_distance` are not
+        looked up (their weight is zero whatever their closest point; their
+        closest point is returned as the vertex itself, their distance as the
+        bound). Without it every vertex is looked up.
+        """
+        closest, distance = P.copy(), np.zeros(len(P)) if lower is None else lower.copy()
+        query = (slice(None) if lower is None
+                 else np.flatnonzero(lower <= self.max_distance * (1 + 1e-9)))
+        sqrD, face, closest[query] = self._tree.squared_distance(self._TV, self._TF, P[query])
+        distance[query] = np.sqrt(sqrD)
         weight = (distance <= self.max_distance).astype(float)
+        in_range = weight[query] > 0
         if self.max_normal_angle is not None:
-            normals = igl.per_vertex_normals(P, self._F)
+            normals = igl.per_vertex_normals(P, self._F)[query]
             cosine = np.einsum("ij,ij->i", normals, self._target_normals[face])
-            weight[cosine < np.cos(np.radians(self.max_normal_angle))] = 0.0
+            in_range &= ~(cosine < np.cos(np.radians(self.max_normal_angle)))
         if self._target_boundary is not None:
-            weight[closest_on_boundary(self._TV, self._TF, self._target_boundary,
-                                       face, closest)] = 0.0
+            in_range &= ~closest_on_boundary(self._TV, self._TF, self._target_boundary,
+                                             face, closest[query])
+        weight[query] = in_range
         return closest, weight, distance
 
     def _data_terms(self, closest, weight):
@@ -350,22 +447,25 @@ class NonRigidICP:
                                     options={"SymmetricMode": True}))
 
         def apply(r):
-            r = r.reshape(n, 4, 3)
+            # Per vertex, the twelve unknowns are the nine linear ones, then the three
+            # translational: strided views, copied once by the solves.
+            r = r.reshape(n, 12)
             out = np.empty_like(r)
-            out[:, :3] = factors[0].solve(r[:, :3].reshape(n, 9)).reshape(n, 3, 3)
-            out[:, 3] = factors[1].solve(np.ascontiguousarray(r[:, 3]))
+            out[:, :9] = factors[0].solve(r[:, :9])
+            out[:, 9:] = factors[1].solve(r[:, 9:])
             return out.reshape(4 * n, 3)
 
         return apply
 
-    def _normal_matrix(self, stiffness_K, c, damping):
-        blocks = (c[:, None, None] * self._Vh[:, :, None] * self._Vh[:, None, :]).ravel()
-        data = sp.coo_matrix((blocks, self._block_index), shape=stiffness_K.shape).tocsr()
-        return stiffness_K + data + sp.diags(np.repeat(damping, 4))
-
     @staticmethod
     def _solve_direct(K, B):
-        """Exact solve by one sparse LU factorisation of the whole matrix (K is SPD)."""
+        """Exact solve by one sparse LU factorisation of the whole matrix (K is SPD).
+
+        Entries that sum to zero are dropped first, as adding sparse matrices
+        would: the factorisation's ordering depends on the pattern.
+        """
+        K = K.copy()
+        K.eliminate_zeros()
         lu = sla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                       options={"SymmetricMode": True})
         return lu.solve(B), 0
@@ -380,20 +480,21 @@ class NonRigidICP:
         r = B - K @ x
         b_norm = np.maximum(np.sqrt(np.einsum("ij,ij->j", B, B)), 1e-300)
         limit = (self.cg_rtol * b_norm) ** 2
-        z = precondition(r)
-        p = z.copy()
-        rz = np.einsum("ij,ij->j", r, z)
+        p = precondition(r)
+        rz = np.einsum("ij,ij->j", r, p)
+        work = np.empty_like(x)  # the updates in place: the same numbers, no temporaries
         for step in range(1, 501):
             Kp = K @ p
             pKp = np.einsum("ij,ij->j", p, Kp)
             step_size = np.where(pKp > 0, rz / np.where(pKp > 0, pKp, 1.0), 0.0)
-            x += step_size * p
-            r -= step_size * Kp
+            x += np.multiply(step_size, p, out=work)
+            r -= np.multiply(step_size, Kp, out=work)
             if np.all(np.einsum("ij,ij->j", r, r) <= limit):
                 return x, step
             z = precondition(r)
             rz_new = np.einsum("ij,ij->j", r, z)
-            p = z + (rz_new / np.where(rz != 0, rz, 1.0)) * p
+            p *= rz_new / np.where(rz != 0, rz, 1.0)
+            p += z
             rz = rz_new
         return x, step
 
@@ -426,9 +527,10 @@ class NonRigidICP:
         self.iterations = []
         time_solve = time_match = 0.0
         precondition, factored_alpha = None, None
+        lower = np.zeros(n)  # distance to the target from below: look every vertex up
         for s_index, alpha in enumerate(stiffness):
             stiffness_L = (alpha * self.stiffness_length) ** 2 * self._laplacian
-            stiffness_K = sp.kron(stiffness_L, sp.diags(self._G2), format="csr")
+            stiffness_values = self._normal.stiffness_values((alpha * self.stiffness_length) ** 2)
             # The factorisation is only a preconditioner: keep it while the
             # stiffness term it was made with is within a factor of two.
             if precondition is not None and (factored_alpha / alpha) ** 2 > 2.0:
@@ -437,11 +539,11 @@ class NonRigidICP:
                 report(progress, (s_index + inner / self.max_inner) / len(stiffness),
                        f"non-rigid ICP: stiffness {alpha:.3g}, iteration {inner + 1}")
                 t = time.perf_counter()
-                closest, weight, distance = self._correspondences(P)
+                closest, weight, lower = self._correspondences(P, lower)
                 c, U = self._data_terms(closest, weight)
                 time_match += time.perf_counter() - t
                 t = time.perf_counter()
-                K = self._normal_matrix(stiffness_K, c, damping)
+                K = self._normal.matrix(stiffness_values, c, self._Vh, damping)
                 B = (self._Vh[:, :, None] * (c[:, None] * U)[:, None, :]).reshape(4 * n, 3)
                 B += np.repeat(damping, 4)[:, None] * X
                 if self.solver == "direct":
@@ -453,17 +555,20 @@ class NonRigidICP:
                     X, cg_steps = self._solve_cg(K, B, X, precondition)
                 time_solve += time.perf_counter() - t
                 P_new = np.einsum("ik,ikj->ij", self._Vh, X.reshape(n, 4, 3))
-                moved = float(np.sqrt(((P_new - P) ** 2).sum(axis=1)).max())
+                step = np.sqrt(((P_new - P) ** 2).sum(axis=1))
+                moved = float(step.max())
+                # A vertex's distance to the target shrinks by at most its step.
+                lower -= step
                 P = P_new
                 self.iterations.append({"stiffness": float(alpha), "inner": inner + 1,
                                         "cg_steps": int(cg_steps), "moved": moved,
                                         "matched": int((weight > 0).sum())})
                 if moved < self.tol:
                     break
-        closest, weight, distance = self._correspondences(P)
+        closest, weight, lower = self._correspondences(P, lower)
         self.transforms = X.reshape(n, 4, 3)
         self.weights = self._source.to_input(weight)
-        self.distances = self._source.to_input(distance * self._scale, fill=np.inf)
+        self._deformed, self._distances = P, None
         self.timings.update({"correspondences": time_match, "solve": time_solve,
                              "run": time.perf_counter() - t0})
         report(progress, 1.0, "non-rigid ICP done")

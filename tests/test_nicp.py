@@ -1,9 +1,10 @@
 import igl
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from helpers import diagonal
 
-from core.nicp import NonRigidICP, nonrigid_icp
+from core.nicp import NonRigidICP, _area_and_stiffness, _NormalMatrix, nonrigid_icp
 from devtools.synthetic import make_pot, swell
 
 
@@ -122,6 +123,54 @@ def test_direct_solver_agrees_with_conjugate_gradients():
     assert np.abs(cg - direct).max() < 1e-3 * diag  # the swelling is 6e-3
     before = surface_distance(source, pot.V, pot.F).mean()
     assert surface_distance(direct, pot.V, pot.F).mean() < 0.5 * before
+
+
+def test_normal_matrix_is_the_sum_of_its_terms_to_the_bit(pot):
+    """The fixed-pattern matrix equals the three sparse terms added, entry for entry."""
+    V = pot.V / diagonal(pot.V)
+    n = len(V)
+    _, laplacian = _area_and_stiffness(V, pot.F)
+    G2 = np.array([1.0, 1.0, 1.0, 0.3])
+    normal = _NormalMatrix(laplacian, G2)
+    rng = np.random.default_rng(4)
+    c = rng.random(n) * (rng.random(n) < 0.5)  # half the vertices without a correspondence
+    damping = 1e-4 * rng.random(n)
+    Vh = np.c_[V, np.ones(n)]
+    K = normal.matrix(normal.stiffness_values(0.01), c, Vh, damping)
+    rows = np.repeat(4 * np.arange(n), 16) + np.tile(np.repeat(np.arange(4), 4), n)
+    cols = np.repeat(4 * np.arange(n), 16) + np.tile(np.tile(np.arange(4), 4), n)
+    blocks = (c[:, None, None] * Vh[:, :, None] * Vh[:, None, :]).ravel()
+    expected = (sp.kron(0.01 * laplacian, sp.diags(G2), format="csr")
+                + sp.coo_matrix((blocks, (rows, cols)), shape=K.shape).tocsr()
+                + sp.diags(np.repeat(damping, 4)))
+    assert K.has_sorted_indices and (K != expected).nnz == 0
+    assert np.array_equal(K.toarray()[:400, :400], expected.toarray()[:400, :400])
+    # Entries zero in every term (the blocks of unmatched vertices) are kept, explicit.
+    assert K.nnz > expected.nnz
+    x = rng.standard_normal((4 * n, 3))
+    assert np.array_equal(K @ x, expected @ x)
+
+
+def test_far_vertices_are_skipped_without_changing_weights(pot):
+    """Vertices whose distance bound exceeds max_distance are not looked up; weights agree."""
+    diag = diagonal(pot.V)
+    source = pot.V + np.array([0.0, 0.0, 0.006 * diag])
+    source[: len(source) // 2, 2] += 0.05 * diag  # half the source far from the target
+    registration = NonRigidICP(source, pot.F, pot.V, pot.F)
+    P = registration._V
+    closest, weight, distance = registration._correspondences(P)
+    assert 0 < weight.sum() < len(P)
+    slack = np.random.default_rng(5).random(len(P)) * 0.02
+    lower = np.maximum(distance - slack, 0.0)
+    skipped = lower > registration.max_distance
+    assert skipped.sum() > len(P) // 8
+    closest_b, weight_b, distance_b = registration._correspondences(P, lower)
+    assert np.array_equal(weight_b, weight)
+    assert np.array_equal(closest_b[~skipped], closest[~skipped])
+    assert np.array_equal(distance_b[skipped], lower[skipped])
+    out = registration.run()
+    assert np.allclose(registration.distances, surface_distance(out, pot.V, pot.F),
+                       rtol=1e-9, atol=1e-12 * diag)
 
 
 def test_progress_is_reported(pot):
