@@ -162,7 +162,8 @@ class _NormalMatrix:
     data block plus the damping on the diagonal. Only the values change during
     a run, so the pattern and where each term's entries go in it are found
     once; the values are summed term by term in the order the three sparse
-    matrices would be added, so the matrix is the same to the bit.
+    matrices would be added and zero sums dropped, so the matrix is the same
+    to the bit.
 
     Parameters
     ----------
@@ -227,7 +228,11 @@ class _NormalMatrix:
         weighted = c[:, None] * Vh
         data[self._block_slots] += (weighted[:, :, None] * Vh[:, None, :]).ravel()
         data[self._diagonal_slots] += np.repeat(damping, 4)
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+        K = sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()), shape=self.shape)
+        # As adding the terms would: entries that sum to zero (the blocks of vertices
+        # without a correspondence) are dropped, a quarter of the products saved.
+        K.eliminate_zeros()
+        return K
 
 
 class NonRigidICP:
@@ -350,13 +355,16 @@ class NonRigidICP:
         self.iterations = []
         self.timings = {"setup": time.perf_counter() - t0}
 
-    def target_closest(self, P):
+    def target_closest(self, P, skip=None):
         """Closest points on the target, from the tree built for the registration.
 
         Parameters
         ----------
         P : (k, 3) float
             Query points in input coordinates.
+        skip : (k,) bool, optional
+            Points not to look up (known to be far): their squared distance is
+            returned as inf, their face as 0 and their closest point as themselves.
 
         Returns
         -------
@@ -367,9 +375,26 @@ class NonRigidICP:
         closest : (k, 3) float
             The closest points, in input coordinates.
         """
-        Q = (np.asarray(P, dtype=float) - self._centre) / self._scale
-        sqrD, face, closest = self._tree.squared_distance(self._TV, self._TF, Q)
-        return sqrD * self._scale**2, face, closest * self._scale + self._centre
+        P = np.asarray(P, dtype=float)
+        query = slice(None) if skip is None else np.flatnonzero(~np.asarray(skip, dtype=bool))
+        sqrD, face, closest = np.full(len(P), np.inf), np.zeros(len(P), dtype=np.int64), P.copy()
+        Q = (P[query] - self._centre) / self._scale
+        sqrD[query], face[query], closest[query] = self._tree.squared_distance(self._TV,
+                                                                               self._TF, Q)
+        sqrD[query] *= self._scale**2
+        closest[query] = closest[query] * self._scale + self._centre
+        return sqrD, face, closest
+
+    @property
+    def distance_bounds(self):
+        """(n_input,) float: lower bounds of `distances`, exact within `max_distance`.
+
+        What the registration knew at its end without looking far vertices up
+        (in input units; 0 where no face uses the vertex, None before `run`).
+        """
+        if self._deformed is None:
+            return None
+        return self._source.to_input(self._lower * self._scale, fill=0.0)
 
     @property
     def distances(self):
@@ -459,13 +484,7 @@ class NonRigidICP:
 
     @staticmethod
     def _solve_direct(K, B):
-        """Exact solve by one sparse LU factorisation of the whole matrix (K is SPD).
-
-        Entries that sum to zero are dropped first, as adding sparse matrices
-        would: the factorisation's ordering depends on the pattern.
-        """
-        K = K.copy()
-        K.eliminate_zeros()
+        """Exact solve by one sparse LU factorisation of the whole matrix (K is SPD)."""
         lu = sla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                       options={"SymmetricMode": True})
         return lu.solve(B), 0
@@ -568,7 +587,7 @@ class NonRigidICP:
         closest, weight, lower = self._correspondences(P, lower)
         self.transforms = X.reshape(n, 4, 3)
         self.weights = self._source.to_input(weight)
-        self._deformed, self._distances = P, None
+        self._deformed, self._lower, self._distances = P, lower, None
         self.timings.update({"correspondences": time_match, "solve": time_solve,
                              "run": time.perf_counter() - t0})
         report(progress, 1.0, "non-rigid ICP done")

@@ -471,7 +471,12 @@ def _trimmed(CV, CF, target_V, target_F, trim_distance, registration=None):
     """
     centroids = CV[CF].mean(axis=1)
     if registration is not None and registration.target_boundary is not None:
-        sqrD, face, closest = registration.target_closest(centroids)
+        # A centroid is no nearer the target than a corner's distance bound minus
+        # its way to that corner: those surely beyond the trim distance are not looked up.
+        gap = np.sqrt(((CV[CF] - centroids[:, None]) ** 2).sum(axis=2))
+        lower = (registration.distance_bounds[CF] - gap).max(axis=1)
+        sqrD, face, closest = registration.target_closest(
+            centroids, skip=lower > trim_distance * (1 + 1e-6))
         target_normals, boundary = registration.target_normals, registration.target_boundary
     else:
         tree = igl.AABB()

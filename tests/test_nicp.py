@@ -143,10 +143,14 @@ def test_normal_matrix_is_the_sum_of_its_terms_to_the_bit(pot):
     expected = (sp.kron(0.01 * laplacian, sp.diags(G2), format="csr")
                 + sp.coo_matrix((blocks, (rows, cols)), shape=K.shape).tocsr()
                 + sp.diags(np.repeat(damping, 4)))
-    assert K.has_sorted_indices and (K != expected).nnz == 0
-    assert np.array_equal(K.toarray()[:400, :400], expected.toarray()[:400, :400])
-    # Entries zero in every term (the blocks of unmatched vertices) are kept, explicit.
-    assert K.nnz > expected.nnz
+    assert K.has_sorted_indices and expected.has_sorted_indices
+    assert np.array_equal(K.indptr, expected.indptr)
+    assert np.array_equal(K.indices, expected.indices)
+    assert np.array_equal(K.data, expected.data)
+    # The pattern is reused: a second matrix with other weights is right as well.
+    K2 = normal.matrix(normal.stiffness_values(0.02), 2 * c, Vh, damping)
+    twice = K + K - sp.diags(np.repeat(damping, 4))
+    assert abs(K2 - twice).max() < 1e-12 * abs(twice).max()
     x = rng.standard_normal((4 * n, 3))
     assert np.array_equal(K @ x, expected @ x)
 
@@ -169,8 +173,21 @@ def test_far_vertices_are_skipped_without_changing_weights(pot):
     assert np.array_equal(closest_b[~skipped], closest[~skipped])
     assert np.array_equal(distance_b[skipped], lower[skipped])
     out = registration.run()
-    assert np.allclose(registration.distances, surface_distance(out, pot.V, pot.F),
+    distances = registration.distances
+    assert np.allclose(distances, surface_distance(out, pot.V, pot.F),
                        rtol=1e-9, atol=1e-12 * diag)
+    bounds = registration.distance_bounds
+    near = distances <= registration.max_distance * diag
+    assert near.any() and (~near).any()
+    assert np.all(bounds <= distances * (1 + 1e-9))
+    assert np.allclose(bounds[near], distances[near], rtol=1e-9, atol=1e-12 * diag)
+    # Skipped points come back as infinitely far; the others as if all were looked up.
+    skip = ~near
+    sqrD, face, closest = registration.target_closest(out, skip=skip)
+    sqrD_all, face_all, closest_all = registration.target_closest(out)
+    assert np.all(np.isinf(sqrD[skip])) and np.array_equal(closest[skip], out[skip])
+    assert np.array_equal(sqrD[near], sqrD_all[near]) and np.array_equal(face[near], face_all[near])
+    assert np.array_equal(closest[near], closest_all[near])
 
 
 def test_progress_is_reported(pot):
