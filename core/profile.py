@@ -16,7 +16,8 @@ extraction works on an occupancy image of those (r, h) samples:
    disc of about the wall thickness (fills the wall between outer and inner
    surface and bridges an open end) and hole-filled; the largest component
    is the section; a stretch thinner than 0.6 wall thicknesses (a wall seen
-   from one side only) is given the wall thickness behind its samples, and
+   from one side only) is given the wall thickness behind its samples (that
+   measured nearest to it where that differs clearly from the median), and
    separate parts are joined by walls
    across the gaps, except across what lines of sight between two surfaces
    show as air (the hollow of a foot ring); a base
@@ -57,6 +58,9 @@ BASE_DEPTH = 0.15
 # shows as air (lines of sight between two surfaces cross it) joins nothing: the part
 # is dropped. A bridge less empty is made without its empty pixels.
 MAX_EMPTY_BRIDGE = 2.0 / 3.0
+# A wall thickness measured near a stretch seen from one side that differs from the
+# median by at most this share is within the measurements' scatter: the median is kept.
+LOCAL_THICKNESS_SCATTER = 0.15
 
 
 @dataclass
@@ -242,8 +246,8 @@ def coverage_filter(r, h, theta, cell):
     return keep_cell[inverse], coverage
 
 
-def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
-    """Median distance from a sample to the nearest facing wall along its normal.
+def facing_wall_distances(rh, n2, diag, rng, n_queries=1000, n_points=6000):
+    """Distances from samples to the nearest facing wall along their normals (wall thicknesses).
 
     Parameters
     ----------
@@ -256,13 +260,15 @@ def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
 
     Returns
     -------
-    float or None
-        None when no two facing walls were found (a single sheet).
+    at : (k, 2) float
+        The samples where a facing wall was found.
+    distance : (k,) float
+        The distance to it; k is 0 when too few samples have normals.
     """
     length = np.linalg.norm(n2, axis=1)
     usable = np.flatnonzero(length > 0.5)
     if len(usable) < 50:
-        return None
+        return np.zeros((0, 2)), np.zeros(0)
     if len(usable) > n_points:
         usable = rng.choice(usable, n_points, replace=False)
     pts = rh[usable]
@@ -271,7 +277,7 @@ def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
     reach = 0.15 * diag
     queries = rng.choice(len(pts), min(n_queries, len(pts)), replace=False)
     lateral_tol = 2e-3 * diag
-    found = []
+    at, found = [], []
     for q in queries:
         idx = np.asarray(tree.query_ball_point(pts[q], reach))
         d = pts[idx] - pts[q]
@@ -280,10 +286,9 @@ def estimate_wall_thickness(rh, n2, diag, rng, n_queries=1000, n_points=6000):
         facing = np.abs(nrm[idx] @ nrm[q]) > 0.7
         ok = facing & (lateral < lateral_tol) & (np.abs(along) > 2 * lateral_tol)
         if ok.any():
+            at.append(q)
             found.append(np.abs(along[ok]).min())
-    if len(found) < 20:
-        return None
-    return float(np.median(found))
+    return pts[np.asarray(at, dtype=np.int64)].reshape(-1, 2), np.asarray(found, dtype=float)
 
 
 def outward_sign(rh, n2, bins=50):
@@ -306,13 +311,42 @@ def outward_sign(rh, n2, bins=50):
     return 1 if agree > 0.7 else -1 if agree < 0.3 else 0
 
 
-def thicken_one_sided_walls(section, grid, rh, n2, thickness, min_samples=20):
+def nearest_wall_thickness(stretch, at, distance, window):
+    """The median wall thickness measured nearest to a stretch of section seen from one side.
+
+    Parameters
+    ----------
+    stretch : (k, 2) float
+        Samples (r, h) of the stretch.
+    at : (m, 2) float
+        Where wall thicknesses were measured (both sides seen).
+    distance : (m,) float
+        The thicknesses measured there.
+    window : float
+        Measurements up to this much further from the stretch than the
+        nearest one count.
+
+    Returns
+    -------
+    float or None
+        None without measurements.
+    """
+    if len(at) == 0 or len(stretch) == 0:
+        return None
+    gap, _ = cKDTree(stretch).query(at)
+    return float(np.median(distance[gap <= gap.min() + window]))
+
+
+def thicken_one_sided_walls(section, grid, rh, n2, thickness, measured=None, min_samples=20):
     """Give a wall seen from one side only (the other missing at every angle) its thickness.
 
     Stretches of the section thinner than 0.6 wall thicknesses are such
-    walls. Behind each of their samples, against its outward normal, the
-    wall thickness is added. Needs consistently oriented normals; without
-    them nothing is done.
+    walls. Behind each of their samples, against its outward normal, a wall
+    thickness is added: the median `thickness`, or that measured nearest to
+    the stretch where both sides are seen (`nearest_wall_thickness`) where
+    it differs from the median by more than `LOCAL_THICKNESS_SCATTER`, so
+    that a floor beside a thin wall is not given a thicker rim's thickness.
+    Needs consistently oriented normals; without them nothing is done.
 
     Parameters
     ----------
@@ -324,7 +358,10 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, min_samples=20):
     n2 : (n, 2) float
         Their in-plane normals.
     thickness : float
-        Wall thickness.
+        Median wall thickness.
+    measured : ((m, 2) float, (m,) float), optional
+        Where wall thicknesses were measured and their values
+        (`facing_wall_distances`).
 
     Returns the new mirrored section image and the number of samples used.
     """
@@ -339,9 +376,24 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, min_samples=20):
     on_thin = thin[row, half + col] & (np.linalg.norm(n2, axis=1) > 0.5)
     if on_thin.sum() < min_samples:
         return section, 0
+    depth = np.full(int(on_thin.sum()), thickness)
+    if measured is not None:
+        at, distance = measured
+        # A measurement on a stretch seen from one side spans a cavity, not a wall.
+        col_at, row_at = grid.column(at[:, 0]), grid.row(at[:, 1])
+        wall = (row_at >= 0) & (row_at < section.shape[0]) & (col_at < half)
+        wall[wall] = ~thin[row_at[wall], half + col_at[wall]]
+        stretches, _ = ndimage.label(thin)
+        which = stretches[row[on_thin], half + col[on_thin]]
+        for label in np.unique(which):
+            local = nearest_wall_thickness(rh[on_thin][which == label], at[wall],
+                                           distance[wall], thickness)
+            if local is not None and abs(local / thickness - 1.0) > LOCAL_THICKNESS_SCATTER:
+                depth[which == label] = local
     normal = sign * n2[on_thin] / np.linalg.norm(n2[on_thin], axis=1, keepdims=True)
-    steps = np.linspace(0.0, thickness, int(np.ceil(2 * thickness / pixel)) + 1)
-    behind = rh[on_thin][:, None, :] - steps[None, :, None] * normal[:, None, :]
+    steps = np.linspace(0.0, 1.0, int(np.ceil(2 * depth.max() / pixel)) + 1)
+    behind = (rh[on_thin][:, None, :]
+              - (depth[:, None] * steps[None, :])[..., None] * normal[:, None, :])
     behind = behind.reshape(-1, 2)
     behind = behind[behind[:, 0] >= 0]
     col, row = grid.column(behind[:, 0]), grid.row(behind[:, 1])
@@ -960,17 +1012,21 @@ def _support_faces(V, F, support_mask, validated=False):
 def _half_plane_samples(V, F, axis, n_samples, diag, rng, notes):
     """Samples of the revolved body in the half-plane, the wall thickness and the pixel size.
 
-    Returns rh (k, 2), their normals n2 (k, 2), the thickness, the pixel
-    size and the median angular coverage.
+    Returns rh (k, 2), their normals n2 (k, 2), the median thickness, where
+    thicknesses were measured and their values (`facing_wall_distances`;
+    None where too few were found), the pixel size and the median angular
+    coverage.
     """
     P, N = sample_surface(V, F, int(n_samples), rng)
     r, h, theta, n2 = to_half_plane(P, N, axis)
     keep, coverage = coverage_filter(r, h, theta, diag / 100.0)
     r, h, theta, n2 = r[keep], h[keep], theta[keep], n2[keep]
     rh = np.stack([r, h], axis=1)
-    thickness = estimate_wall_thickness(rh, n2, diag, rng)
-    if thickness is None:
-        thickness = 0.02 * diag
+    measured = facing_wall_distances(rh, n2, diag, rng)
+    if len(measured[1]) >= 20:
+        thickness = float(np.median(measured[1]))
+    else:
+        measured, thickness = None, 0.02 * diag
         notes.append("no facing walls found: wall thickness assumed 2 % of the diagonal")
     pixel = float(np.clip(thickness / 8.0, diag / 3000.0, diag / 300.0))
     # Again at a quarter of the wall thickness: a handle's root is a bump on the wall.
@@ -978,10 +1034,10 @@ def _half_plane_samples(V, F, axis, n_samples, diag, rng, notes):
     rejected = 1.0 - keep.mean() * fine.mean()
     if rejected > 0:
         notes.append(f"rejected {100 * rejected:.1f} % of samples seen at few angles")
-    return rh[fine], n2[fine], thickness, pixel, coverage
+    return rh[fine], n2[fine], thickness, measured, pixel, coverage
 
 
-def _closed_section(rh, n2, thickness, pixel, notes):
+def _closed_section(rh, n2, thickness, measured, pixel, notes):
     """The section image: the samples mirrored across the axis, closed and hole-filled.
 
     Returns the right half (row = height, column = radius from the axis) and
@@ -1004,7 +1060,7 @@ def _closed_section(rh, n2, thickness, pixel, notes):
     closed = ndimage.distance_transform_edt(grown) > close_radius / pixel
     closed |= image
     section = ndimage.binary_fill_holes(closed)
-    section, thickened = thicken_one_sided_walls(section, grid, rh, n2, thickness)
+    section, thickened = thicken_one_sided_walls(section, grid, rh, n2, thickness, measured)
     if thickened:
         notes.append(
             f"gave {thickened} samples of a wall seen from one side only the wall thickness"
@@ -1164,9 +1220,9 @@ def extract_profile(
     rng = np.random.default_rng(rng)
     notes = []
     Vc, Fc, diag, spacing = _support_faces(V, F, support_mask, validated)
-    rh, n2, thickness, pixel, coverage = _half_plane_samples(Vc, Fc, axis, n_samples, diag,
-                                                             rng, notes)
-    right, grid = _closed_section(rh, n2, thickness, pixel, notes)
+    rh, n2, thickness, measured, pixel, coverage = _half_plane_samples(
+        Vc, Fc, axis, n_samples, diag, rng, notes)
+    right, grid = _closed_section(rh, n2, thickness, measured, pixel, notes)
     right, guessed = _join_parts(right, grid, thickness, diag, notes, rh, n2)
     right, grid, has_base, has_rim = _base_and_rim(right, grid, rh[:, 0].max(), thickness,
                                                    complete_base, notes)
