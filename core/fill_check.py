@@ -6,7 +6,8 @@ vessel's envelope (the profile's section grown by the wall thickness),
 doubles fill that is already kept, (profile fill) stands beside a wall
 the input still has, or lies in front of an intact part of the input's
 surface (past a lip that ends lower at its angle than at others, across the
-mouth). What survives only adds surface where the input has none,
+mouth), or belongs to a part that turns more of the input's inside outside
+than it adds. What survives only adds surface where the input has none,
 consistent with its profile. A stitched mesh is judged
 against the original with its fill beside it (`stitch_shortfall`).
 """
@@ -23,6 +24,10 @@ from .meshutil import boundary_edge_faces, occupancy, ragged_ranges, submesh
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
+# Grid points of the test of fill that turns the input's inside outside (`hollows_input`).
+HOLLOWS_GRID_POINTS = 60_000
+# About this many of the points the fill turns outside (or inside) are put down to its parts.
+HOLLOWS_SAMPLES = 4000
 
 
 def _to_half_plane(P, axis):
@@ -170,7 +175,8 @@ def doubled_wall(centroids, normals, original_V, original_F, reach, gap):
     return met.reshape(len(centroids), len(offsets)).any(axis=1)
 
 
-def beyond_intact_end(centroids, original_V, original_F, support, border_reach, min_cos=0.5):
+def beyond_intact_end(centroids, original_V, original_F, support, border_reach, min_cos=0.5,
+                      parts=None):
     """Which fill triangles lie in front of an intact part of the input's surface.
 
     The nearest point of the input to each centroid is found. The triangle
@@ -187,7 +193,12 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     scan of a broken pot) has its breaks as surface too, on the support
     like the wall they cut through, so nothing there tells an intact end
     from a break: no triangle is dropped. Pinholes do not count as a border
-    (`break_border_edges`).
+    (`break_border_edges`). Off the support (a spout, a handle's root) the
+    surface may be intact or a break's worn edge, so a triangle in front of
+    it is dropped only with its whole connected part (`parts`) when every
+    triangle of that part lies in front of the input's surface away from the
+    border: a revolved lip above a spout or a handle's root that the profile
+    carries all round. A fill across a hole has triangles beside its edge.
 
     Parameters
     ----------
@@ -201,6 +212,9 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
         Distance from the open border within which the input's surface is a break.
     min_cos : float
         Cosine of the widest angle between the offset and the normal.
+    parts : (k,) int, optional
+        The connected fill part of each triangle; turns on the test of whole
+        parts in front of the surface off the support.
 
     Returns
     -------
@@ -224,7 +238,12 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     # border is within about 1.05 times it of a sample.
     samples = _edge_samples(original_V[ends[:, 0]], original_V[ends[:, 1]], 0.1 * border_reach)
     near, _ = cKDTree(samples).query(closest, distance_upper_bound=1.05 * border_reach)
-    return in_front & intact & ~np.isfinite(near) & (distance > 0)
+    away = in_front & ~np.isfinite(near) & (distance > 0)
+    beyond = away & intact
+    if parts is not None and len(parts):
+        whole = np.bincount(parts, weights=away) == np.bincount(parts)
+        beyond |= whole[parts]
+    return beyond
 
 
 def break_border_edges(V, F, reach):
@@ -254,6 +273,84 @@ def _edge_samples(A, B, step):
     return A[which] + t[:, None] * (B[which] - A[which])
 
 
+def _winding(V, F, points):
+    return igl.fast_winding_number(np.ascontiguousarray(V, dtype=float),
+                                   np.ascontiguousarray(F, dtype=np.int64),
+                                   np.ascontiguousarray(points, dtype=float))
+
+
+def _box_grid(lo, hi, n_points):
+    """About `n_points` points on a grid of cubes filling the box [lo, hi] (3,), (p, 3)."""
+    size = np.maximum(hi - lo, 1e-12)
+    step = (np.prod(size) / n_points) ** (1.0 / 3.0)
+    axes = [lo[i] + (np.arange(max(int(size[i] / step), 1)) + 0.5) * size[i]
+            / max(int(size[i] / step), 1) for i in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
+                  n_points=HOLLOWS_GRID_POINTS):
+    """Which fill triangles belong to parts that take more of the input's inside than they add.
+
+    An open input's inside (winding number above one half) is barely so
+    near its open border: across a cut floor, below the rim of a cut neck,
+    it is 0.5-0.6. A fill part's own winding number there, a few hundredths
+    below zero where its surface faces that region (the inner face of a
+    revolved ring), turns it outside: the repair then encloses less of what
+    the input shows than the input does. On a grid of cubes in the fill's box
+    grown by `reach`, each point the fill turns outside is blamed on the
+    connected fill parts whose winding number there is negative, in
+    proportion, and each point the fill turns inside is credited likewise to
+    the parts whose winding number is positive; a part blamed for more points
+    than it is credited with is dropped.
+
+    Parameters
+    ----------
+    fill_V : (k, 3) float
+    fill_F : (l, 3) int
+    original_V : (n, 3) float
+    original_F : (m, 3) int
+        The input, outward-oriented.
+    reach : float
+        How far beyond the fill's box to look (the wall thickness).
+    others : tuple of (p, 3) float and (q, 3) int, optional
+        Fill kept before this one, part of the repair's inside.
+    n_points : int
+        Grid points in the box.
+
+    Returns
+    -------
+    (l,) bool
+    """
+    fill_F = np.asarray(fill_F, dtype=np.int64)
+    drop = np.zeros(len(fill_F), dtype=bool)
+    if len(fill_F) == 0:
+        return drop
+    used = fill_V[np.unique(fill_F)]
+    P = _box_grid(used.min(axis=0) - reach, used.max(axis=0) + reach, n_points)
+    w_input = _winding(original_V, original_F, P)
+    w_base = w_input + (_winding(*others, P) if others is not None and len(others[1]) else 0.0)
+    w_fill = _winding(fill_V, fill_F, P)
+    total = w_base + w_fill
+    lost = (w_input > 0.5) & (w_base >= 0.5) & (total < 0.5)
+    if not lost.any():
+        return drop
+    gained = (w_base < 0.5) & (total >= 0.5)
+    _, part = igl.facet_components(fill_F)
+    # Both sets thinned by one stride, so that blame and credit stay comparable.
+    lost_at, gained_at = np.flatnonzero(lost), np.flatnonzero(gained)
+    every = max(int(np.ceil(max(len(lost_at), len(gained_at)) / HOLLOWS_SAMPLES)), 1)
+    lost_at, gained_at = lost_at[::every], gained_at[::every]
+    at = np.concatenate([lost_at, gained_at])
+    w_part = np.stack([_winding(fill_V, fill_F[part == c], P[at])
+                       for c in range(part.max() + 1)])
+    negative = np.maximum(-w_part[:, :len(lost_at)], 0.0)
+    positive = np.maximum(w_part[:, len(lost_at):], 0.0)
+    blame = (negative / np.maximum(negative.sum(axis=0), 1e-300)).sum(axis=1)
+    credit = (positive / np.maximum(positive.sum(axis=0), 1e-300)).sum(axis=1)
+    return (blame > credit)[part]
+
+
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
                edge=None, covered=None, support=None):
     """Which fill triangles contradict the input: the never-worse check.
@@ -273,7 +370,11 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
       the same way: it doubles a wall the input still has (`doubled_wall`);
     - given the `support`, lies in front of an intact end or face of the
       input's wall, away from its break, which an input with an open
-      border shows (`beyond_intact_end`).
+      border shows, or belongs to a connected part wholly in front of the
+      input's surface off the support (`beyond_intact_end`);
+    - belongs to a connected part that turns more of the input's inside
+      (winding number above one half) outside than it turns inside
+      (`hollows_input`; with `others` counted as part of the repair).
 
     Parameters
     ----------
@@ -302,10 +403,11 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     keep : (l,) bool
     counts : dict of str to int
         How many triangles failed each test ("inside wall", "outside
-        envelope", "overlap", "guessed", "doubles wall", "beyond intact end").
+        envelope", "overlap", "guessed", "doubles wall", "beyond intact end",
+        "hollows input").
     """
     counts = {"inside wall": 0, "outside envelope": 0, "overlap": 0, "guessed": 0,
-              "doubles wall": 0, "beyond intact end": 0}
+              "doubles wall": 0, "beyond intact end": 0, "hollows input": 0}
     if len(fill_F) == 0:
         return np.zeros(0, dtype=bool), counts
     if profile is not None:
@@ -315,10 +417,7 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
             edge = float(igl.avg_edge_length(original_V, original_F))
         thickness = 2.0 * edge
     centroids = fill_V[fill_F].mean(axis=1)
-    winding = igl.fast_winding_number(np.ascontiguousarray(original_V, dtype=float),
-                                      np.ascontiguousarray(original_F, dtype=np.int64),
-                                      np.ascontiguousarray(centroids))
-    inside_wall = winding > 0.5
+    inside_wall = _winding(original_V, original_F, centroids) > 0.5
     inside_wall[inside_wall] = _farther_than(centroids[inside_wall], original_V, original_F,
                                              0.25 * thickness)
     counts["inside wall"] = int(inside_wall.sum())
@@ -344,7 +443,7 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     if support is not None:
         beyond = np.zeros(len(keep), dtype=bool)
         beyond[keep] = beyond_intact_end(centroids[keep], original_V, original_F, support,
-                                         thickness)
+                                         thickness, parts=igl.facet_components(fill_F[keep])[1])
         counts["beyond intact end"] = int(beyond.sum())
         keep &= ~beyond
     if others is not None and len(others[1]):
@@ -355,7 +454,11 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
         overlap = (sqr < (0.5 * thickness) ** 2) & same_way
         counts["overlap"] = int((overlap & keep).sum())
         keep &= ~overlap
-    return keep, counts
+    hollows = np.zeros(len(keep), dtype=bool)
+    hollows[keep] = hollows_input(fill_V, fill_F[keep], original_V, original_F, thickness,
+                                  others=others)
+    counts["hollows input"] = int(hollows.sum())
+    return keep & ~hollows, counts
 
 
 def drop_small_parts(V, F, keep, min_faces=MIN_PART_FACES):

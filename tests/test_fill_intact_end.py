@@ -120,3 +120,19 @@ def test_a_pinhole_is_no_break_but_a_lost_cap_is():
     # A cap lost at the top is a break: the wall away from it is intact.
     capped = F[V[F].mean(axis=1)[:, 2] < 0.8]
     assert beyond_intact_end(in_front, V, capped, support, 0.2).all()
+
+
+def test_a_part_wholly_in_front_of_the_surface_off_the_support_is_beyond_it():
+    # The two squares of the test above; the right one is off the support (a spout, a
+    # handle's root). A part of two triangles in front of it, away from the border, is
+    # dropped whole; a part with a triangle edge on beside it (a fill across a hole
+    # meets the hole's edge) is kept, and so is every triangle without the parts.
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [2, 1, 0.0]])
+    F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    support = np.array([True, True, True, True, False, False])
+    points = np.array([[1.7, 0.5, 0.3], [1.5, 0.5, 0.2],    # part 0: in front
+                       [1.6, 0.5, 0.3], [2.5, 0.5, 0.05]])  # part 1: one edge on
+    parts = np.array([0, 0, 1, 1])
+    assert beyond_intact_end(points, V, F, support, 0.1, parts=parts).tolist() == [
+        True, True, False, False]
+    assert not beyond_intact_end(points, V, F, support, 0.1).any()

@@ -273,3 +273,55 @@ def test_a_jug_whose_lip_height_varies_gets_no_lip_where_its_own_is_lower():
         result = repairer.run(mode=mode, rng=0)
         assert reference.score(*result.repaired) >= e_input, mode
         assert any("beyond intact end" in note for note in result.notes), result.notes
+
+
+@pytest.mark.parametrize("stem", ["pitcher_white", "ramekin_white"])
+def test_fill_that_turns_the_input_inside_outside_is_dropped(stem):
+    """benchmarks/base_inference.py, bottom cut at 0.07 of the height, true axis: the
+    pitcher's cut floor and the ramekin's cut-off plate leave a region that the open input
+    holds barely inside (winding number 0.51-0.6); a revolved ring at the cut, facing the
+    axis, turned it outside (the pitcher: won back -0.15 in every mode, the ramekin -0.01).
+    The fill check drops fill parts that take more of the input's inside than they add."""
+    from benchmarks.base_inference import base_up_direction, cut_bottom
+    from core.completion import CompletionReference
+    from core.repair import Repairer
+    from core.support import symmetric_support
+
+    intact = scan(stem)
+    up = base_up_direction(intact.V, intact.axis)
+    V, F = cut_bottom(intact.V, intact.F, intact.axis.point, up, 0.07)
+    reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=0)
+    e_input = reference.score(V, F)
+    repairer = Repairer(V, F, intact.axis, symmetric_support(V, intact.axis, F=F).mask)
+    for mode in ("revolve", "auto"):
+        result = repairer.run(mode=mode, rng=0)
+        assert reference.score(*result.repaired) >= e_input, mode
+        assert any("hollows input" in note for note in result.notes), result.notes
+
+
+@pytest.mark.parametrize("damage", ["chunk", "rim + lip sherd"])
+def test_a_pitcher_gets_no_lip_above_its_spout_or_handle_root(damage):
+    """Cases of benchmarks/real_repair.py (its seeds, the axis and support detected on the
+    broken scan). The profile carries the pitcher's highest lip all round; above the spout
+    and the handle's root, which are off the support, it revolved small lip parts in front
+    of the input's surface (chunk: E 0.9944-0.9959 against 0.9962 for the input), and below
+    a rim lost all round a ring facing the axis turned the barely-inside region across the
+    cut outside (0.794 against 0.805). Every mode now scores at least its input."""
+    from benchmarks.completion import detected_axis
+    from benchmarks.real_repair import DAMAGE
+    from benchmarks.real_scans import load_index
+    from core.completion import CompletionReference
+    from core.repair import Repairer
+
+    stem = "pitcher_white"
+    place = [Path(r["file"]).stem for r in load_index()[0]].index(stem)
+    intact = scan(stem)
+    case_seed = 10 * place + list(DAMAGE).index(damage) + 1
+    broken = DAMAGE[damage][1](intact, case_seed)
+    axis, support = detected_axis(broken, case_seed)
+    repairer = Repairer(broken.V, broken.F, axis, support)
+    reference = CompletionReference(intact.V, intact.F, n_points=200_000, rng=0)
+    e_input = reference.score(broken.V, broken.F)
+    for mode in ("auto", "rotate", "revolve"):
+        result = repairer.run(mode=mode, rng=case_seed)
+        assert reference.score(*result.repaired) >= e_input, mode
