@@ -134,3 +134,13 @@ def random_rotation(rng):
 def similarity_moved(V, scale, rng):
     """`V` (n, 3) rotated at random, scaled by `scale` and shifted: for invariance tests."""
     return scale * V @ random_rotation(rng).T + rng.normal(size=3)
+
+
+def closed_polygon(points, step):
+    """The closed polygon through `points` (k, 2), its edges split to at most `step` long."""
+    P = np.asarray(points, dtype=float)
+    out = []
+    for a, b in zip(P, np.roll(P, -1, axis=0), strict=True):
+        pieces = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + np.arange(pieces)[:, None] / pieces * (b - a))
+    return np.concatenate(out)

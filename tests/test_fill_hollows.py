@@ -12,6 +12,7 @@ beside the input scores below it.
 import igl
 import numpy as np
 import pytest
+from helpers import closed_polygon
 
 from core.axis import Axis
 from core.completion import completion_score
@@ -21,14 +22,6 @@ from core.repair_revolve import revolve_profile
 
 AXIS = Axis(np.array([0.0, 1.0, 0.0]), np.zeros(3))
 SEGMENTS = 96
-
-
-def _subdivided(polygon, step):
-    points = []
-    for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
-        n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
-        points.extend(a + (b - a) * t for t in np.arange(n) / n)
-    return np.asarray(points)
 
 
 def _facing(V, F, direction_of):
@@ -66,7 +59,7 @@ def disc(radius, height):
 @pytest.fixture(scope="module")
 def puck():
     """The intact solid puck (radius 1, height 1) and the puck without its bottom face."""
-    V, F = revolve_profile(_subdivided(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0],
+    V, F = revolve_profile(closed_polygon(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0],
                                                  [0.0, 1.0]]), 0.05), AXIS, segments=SEGMENTS)
     return (V, F), submesh(V, F, V[F].mean(axis=1)[:, 1] > 0.01)[:2]
 

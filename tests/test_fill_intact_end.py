@@ -9,7 +9,7 @@ wall; the fill closes the hole and adds nothing above the lip at its angle.
 
 import numpy as np
 import pytest
-from helpers import sphere_mesh
+from helpers import closed_polygon, sphere_mesh
 
 from core.axis import Axis
 from core.completion import completion_score
@@ -29,14 +29,6 @@ def lip_height(theta):
     return LEVEL + (HEIGHT - LEVEL) * (0.8 + 0.2 * np.cos(theta))
 
 
-def _subdivided(polygon, step):
-    points = []
-    for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
-        n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
-        points.extend(a + (b - a) * t for t in np.arange(n) / n)
-    return np.asarray(points)
-
-
 def angle_and_height(P):
     return np.arctan2(P[:, 2], P[:, 0]), P[:, 1]
 
@@ -47,7 +39,7 @@ def cup():
     # Counter-clockwise (r, h) section: outer wall up, lip, inner wall down, floor.
     section = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, HEIGHT], [0.9, HEIGHT], [0.9, 0.1],
                         [0.0, 0.1]])
-    V, F = revolve_profile(_subdivided(section, 0.04), Axis(np.array([0.0, 1.0, 0.0]),
+    V, F = revolve_profile(closed_polygon(section, 0.04), Axis(np.array([0.0, 1.0, 0.0]),
                                                                np.zeros(3)), segments=120)
     theta, h = angle_and_height(V)
     above = h > LEVEL

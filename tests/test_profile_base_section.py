@@ -6,6 +6,7 @@ real scan of `benchmarks/base_inference.py` that scored far below its input for 
 """
 
 import numpy as np
+from helpers import closed_polygon
 
 from core.axis import Axis
 from core.fill_check import polygon_signed_distance
@@ -13,17 +14,6 @@ from core.profile import extract_profile
 from core.repair_revolve import revolve_profile
 
 AXIS = Axis([0.0, 1.0, 0.0], [0.0, 0.0, 0.0])
-
-
-def polyline(points, step=0.005):
-    """The closed polygon through `points` (k, 2), its edges split to at most `step` long."""
-    P = np.asarray(points, dtype=float)
-    Q = np.roll(P, -1, axis=0)
-    out = []
-    for a, b in zip(P, Q, strict=True):
-        pieces = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        out.append(a + np.arange(pieces)[:, None] / pieces * (b - a))
-    return np.concatenate(out)
 
 
 def cut_below(V, F, height):
@@ -40,8 +30,9 @@ def moat_pot_section():
     bottom plate, the outer wall, the rim, the inner wall, the moat's bottom, the cone's
     outside and the floor's top. Wall 0.04.
     """
-    return polyline([(0.0, 0.10), (0.20, 0.10), (0.25, 0.0), (0.45, 0.0), (0.50, 1.0),
-                     (0.46, 1.0), (0.41, 0.04), (0.29, 0.04), (0.24, 0.14), (0.0, 0.14)])
+    return closed_polygon([(0.0, 0.10), (0.20, 0.10), (0.25, 0.0), (0.45, 0.0), (0.50, 1.0),
+                           (0.46, 1.0), (0.41, 0.04), (0.29, 0.04), (0.24, 0.14), (0.0, 0.14)],
+                          0.005)
 
 
 def test_the_hollow_of_a_foot_ring_is_not_closed_into_the_section():

@@ -8,6 +8,7 @@ clearly from the median.
 """
 
 import numpy as np
+from helpers import closed_polygon
 
 from core.axis import Axis
 from core.fill_check import polygon_signed_distance
@@ -17,22 +18,11 @@ from core.repair_revolve import revolve_profile
 AXIS = Axis([0.0, 1.0, 0.0], [0.0, 0.0, 0.0])
 
 
-def polyline(points, step=0.005):
-    """The closed polygon through `points` (k, 2), its edges split to at most `step` long."""
-    P = np.asarray(points, dtype=float)
-    Q = np.roll(P, -1, axis=0)
-    out = []
-    for a, b in zip(P, Q, strict=True):
-        pieces = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        out.append(a + np.arange(pieces)[:, None] / pieces * (b - a))
-    return np.concatenate(out)
-
-
 def thick_rim_thin_floor_section():
     """Counter-clockwise (r, h): a floor 0.02 thick, a wall 0.02 thick up to 0.09 that
     widens to 0.05 from 0.12 up to the rim at 0.40."""
-    return polyline([(0.0, 0.0), (0.40, 0.0), (0.40, 0.40), (0.35, 0.40), (0.35, 0.12),
-                     (0.38, 0.09), (0.38, 0.02), (0.0, 0.02)])
+    return closed_polygon([(0.0, 0.0), (0.40, 0.0), (0.40, 0.40), (0.35, 0.40), (0.35, 0.12),
+                           (0.38, 0.09), (0.38, 0.02), (0.0, 0.02)], 0.005)
 
 
 def test_a_floor_seen_from_above_only_gets_the_thickness_of_the_wall_beside_it():

@@ -252,27 +252,33 @@ def test_a_profile_that_took_a_handle_root_for_wall_adds_no_skin_beside_the_wall
     assert any("doubles wall" in note for note in result.notes), result.notes
 
 
-def test_a_jug_whose_lip_height_varies_gets_no_lip_where_its_own_is_lower():
-    """The pitcher's lip lies at 0.92-1.00 of its height depending on the angle; the
-    profile, the union over angles, carries the highest lip all round, so the revolved
-    fill added a band above the lower lip (benchmarks/base_inference.py, bottom cut at
-    0.15 of the height, true axis: E 0.805 in revolve mode against 0.816 for the input).
-    The fill check drops fill in front of the input's intact surface."""
+def _assert_cut_base_repairs_keep_the_input(stem, height, check):
+    """A scan with its bottom cut off at `height` of its height (benchmarks/base_inference.py,
+    true axis): revolve and auto score at least the input, and the fill check's `check` acted."""
     from benchmarks.base_inference import base_up_direction, cut_bottom
     from core.completion import CompletionReference
     from core.repair import Repairer
     from core.support import symmetric_support
 
-    intact = scan("pitcher_white")
+    intact = scan(stem)
     up = base_up_direction(intact.V, intact.axis)
-    V, F = cut_bottom(intact.V, intact.F, intact.axis.point, up, 0.15)
+    V, F = cut_bottom(intact.V, intact.F, intact.axis.point, up, height)
     reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=0)
     e_input = reference.score(V, F)
     repairer = Repairer(V, F, intact.axis, symmetric_support(V, intact.axis, F=F).mask)
     for mode in ("revolve", "auto"):
         result = repairer.run(mode=mode, rng=0)
         assert reference.score(*result.repaired) >= e_input, mode
-        assert any("beyond intact end" in note for note in result.notes), result.notes
+        assert any(check in note for note in result.notes), result.notes
+
+
+def test_a_jug_whose_lip_height_varies_gets_no_lip_where_its_own_is_lower():
+    """The pitcher's lip lies at 0.92-1.00 of its height depending on the angle; the
+    profile, the union over angles, carries the highest lip all round, so the revolved
+    fill added a band above the lower lip (benchmarks/base_inference.py, bottom cut at
+    0.15 of the height, true axis: E 0.805 in revolve mode against 0.816 for the input).
+    The fill check drops fill in front of the input's intact surface."""
+    _assert_cut_base_repairs_keep_the_input("pitcher_white", 0.15, "beyond intact end")
 
 
 @pytest.mark.parametrize("stem", ["pitcher_white", "ramekin_white"])
@@ -282,21 +288,7 @@ def test_fill_that_turns_the_input_inside_outside_is_dropped(stem):
     holds barely inside (winding number 0.51-0.6); a revolved ring at the cut, facing the
     axis, turned it outside (the pitcher: won back -0.15 in every mode, the ramekin -0.01).
     The fill check drops fill parts that take more of the input's inside than they add."""
-    from benchmarks.base_inference import base_up_direction, cut_bottom
-    from core.completion import CompletionReference
-    from core.repair import Repairer
-    from core.support import symmetric_support
-
-    intact = scan(stem)
-    up = base_up_direction(intact.V, intact.axis)
-    V, F = cut_bottom(intact.V, intact.F, intact.axis.point, up, 0.07)
-    reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=0)
-    e_input = reference.score(V, F)
-    repairer = Repairer(V, F, intact.axis, symmetric_support(V, intact.axis, F=F).mask)
-    for mode in ("revolve", "auto"):
-        result = repairer.run(mode=mode, rng=0)
-        assert reference.score(*result.repaired) >= e_input, mode
-        assert any("hollows input" in note for note in result.notes), result.notes
+    _assert_cut_base_repairs_keep_the_input(stem, 0.07, "hollows input")
 
 
 @pytest.mark.parametrize("damage", ["chunk", "rim + lip sherd"])
