@@ -20,7 +20,7 @@ from scipy.sparse import coo_matrix, csgraph
 from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
-from .meshutil import boundary_edge_faces, occupancy, ragged_ranges, submesh
+from .meshutil import boundary_edge_faces, occupancy, ragged_ranges, submesh, winding_number
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
@@ -273,12 +273,6 @@ def _edge_samples(A, B, step):
     return A[which] + t[:, None] * (B[which] - A[which])
 
 
-def _winding(V, F, points):
-    return igl.fast_winding_number(np.ascontiguousarray(V, dtype=float),
-                                   np.ascontiguousarray(F, dtype=np.int64),
-                                   np.ascontiguousarray(points, dtype=float))
-
-
 def _box_grid(lo, hi, n_points):
     """About `n_points` points on a grid of cubes filling the box [lo, hi] (3,), (p, 3)."""
     size = np.maximum(hi - lo, 1e-12)
@@ -328,9 +322,9 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
         return drop
     used = fill_V[np.unique(fill_F)]
     P = _box_grid(used.min(axis=0) - reach, used.max(axis=0) + reach, n_points)
-    w_input = _winding(original_V, original_F, P)
-    w_base = w_input + (_winding(*others, P) if others is not None and len(others[1]) else 0.0)
-    w_fill = _winding(fill_V, fill_F, P)
+    w_input = winding_number(original_V, original_F, P)
+    w_base = w_input + (winding_number(*others, P) if others is not None else 0.0)
+    w_fill = winding_number(fill_V, fill_F, P)
     total = w_base + w_fill
     lost = (w_input > 0.5) & (w_base >= 0.5) & (total < 0.5)
     if not lost.any():
@@ -342,7 +336,7 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     every = max(int(np.ceil(max(len(lost_at), len(gained_at)) / HOLLOWS_SAMPLES)), 1)
     lost_at, gained_at = lost_at[::every], gained_at[::every]
     at = np.concatenate([lost_at, gained_at])
-    w_part = np.stack([_winding(fill_V, fill_F[part == c], P[at])
+    w_part = np.stack([winding_number(fill_V, fill_F[part == c], P[at])
                        for c in range(part.max() + 1)])
     negative = np.maximum(-w_part[:, :len(lost_at)], 0.0)
     positive = np.maximum(w_part[:, len(lost_at):], 0.0)
@@ -417,7 +411,7 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
             edge = float(igl.avg_edge_length(original_V, original_F))
         thickness = 2.0 * edge
     centroids = fill_V[fill_F].mean(axis=1)
-    inside_wall = _winding(original_V, original_F, centroids) > 0.5
+    inside_wall = winding_number(original_V, original_F, centroids) > 0.5
     inside_wall[inside_wall] = _farther_than(centroids[inside_wall], original_V, original_F,
                                              0.25 * thickness)
     counts["inside wall"] = int(inside_wall.sum())

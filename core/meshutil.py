@@ -227,8 +227,6 @@ def occupancy(V, F, points):
     (p,) bool
         All False for a mesh without faces.
     """
-    import igl  # here, not at the top: the Blender layer uses the numpy-only helpers
-
     V = np.ascontiguousarray(V, dtype=float)
     F = np.ascontiguousarray(F, dtype=np.int64)
     if len(F) == 0:
@@ -242,8 +240,30 @@ def occupancy(V, F, points):
     if limit > 0 and long.any():
         V, halves = split_long_triangles(V, F[long], np.sqrt(limit))
         F = np.concatenate([F[~long], halves])
-    winding = igl.fast_winding_number(V, F, np.ascontiguousarray(points, dtype=float))
-    return winding > INSIDE_WINDING
+    return winding_number(V, F, points) > INSIDE_WINDING
+
+
+def winding_number(V, F, points):
+    """The generalised winding number of the mesh (V, F) at each point (libigl's fast one).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    points : (p, 3) float
+
+    Returns
+    -------
+    (p,) float
+        Zero for a mesh without faces.
+    """
+    import igl  # here, not at the top: the Blender layer uses the numpy-only helpers
+
+    if len(F) == 0:
+        return np.zeros(len(points))
+    return igl.fast_winding_number(np.ascontiguousarray(V, dtype=float),
+                                   np.ascontiguousarray(F, dtype=np.int64),
+                                   np.ascontiguousarray(points, dtype=float))
 
 
 def longest_edges_squared(V, F):

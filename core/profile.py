@@ -376,7 +376,8 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, measured=None, min
     on_thin = thin[row, half + col] & (np.linalg.norm(n2, axis=1) > 0.5)
     if on_thin.sum() < min_samples:
         return section, 0
-    depth = np.full(int(on_thin.sum()), thickness)
+    samples, sample_normals = rh[on_thin], n2[on_thin]
+    depth = np.full(len(samples), thickness)
     if measured is not None:
         at, distance = measured
         # A measurement on a stretch seen from one side spans a cavity, not a wall.
@@ -386,13 +387,13 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, measured=None, min
         stretches, _ = ndimage.label(thin)
         which = stretches[row[on_thin], half + col[on_thin]]
         for label in np.unique(which):
-            local = nearest_wall_thickness(rh[on_thin][which == label], at[wall],
-                                           distance[wall], thickness)
+            local = nearest_wall_thickness(samples[which == label], at[wall], distance[wall],
+                                           thickness)
             if local is not None and abs(local / thickness - 1.0) > LOCAL_THICKNESS_SCATTER:
                 depth[which == label] = local
-    normal = sign * n2[on_thin] / np.linalg.norm(n2[on_thin], axis=1, keepdims=True)
+    normal = sign * sample_normals / np.linalg.norm(sample_normals, axis=1, keepdims=True)
     steps = np.linspace(0.0, 1.0, int(np.ceil(2 * depth.max() / pixel)) + 1)
-    behind = (rh[on_thin][:, None, :]
+    behind = (samples[:, None, :]
               - (depth[:, None] * steps[None, :])[..., None] * normal[:, None, :])
     behind = behind.reshape(-1, 2)
     behind = behind[behind[:, 0] >= 0]
@@ -403,7 +404,7 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, measured=None, min
     added[row[ok], half - 1 - col[ok]] = True
     # The added strips are only as solid as their sample spacing: close them.
     added = ndimage.binary_closing(added, iterations=2)
-    return ndimage.binary_fill_holes(section | added), int(on_thin.sum())
+    return ndimage.binary_fill_holes(section | added), len(samples)
 
 
 def _pixels_along(image, start, toward, steps):

@@ -17,6 +17,7 @@ from core.meshutil import (
     values_on_clean,
     weighted_median,
     weighted_percentile,
+    winding_number,
 )
 
 
@@ -182,3 +183,11 @@ def test_ragged_ranges_number_each_run_from_zero_and_skip_empty_runs():
     run, local = ragged_ranges([2, 0, 3])
     assert run.tolist() == [0, 0, 2, 2, 2]
     assert local.tolist() == [0, 1, 0, 1, 2]
+
+
+def test_winding_number_is_one_inside_a_closed_mesh_zero_outside_and_zero_without_faces():
+    V, F = box_mesh()
+    centre = V.mean(axis=0)
+    points = np.array([centre, centre + 2.0 * (V.max(axis=0) - V.min(axis=0))])
+    assert np.allclose(winding_number(V, F, points), [1.0, 0.0], atol=1e-2)
+    assert np.array_equal(winding_number(V, F[:0], points), np.zeros(2))
