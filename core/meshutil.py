@@ -374,6 +374,49 @@ def boundary_edge_faces(F, n):
     return (counts[index] == 1).reshape(-1, 3)
 
 
+def boundary_or_crease_edge_faces(V, F, angle):
+    """Which edges of each face end the surface: boundary, non-manifold or creased.
+
+    A closed scan of a broken pot has no boundary at its break: its surface
+    turns there, at a crease, onto the break face. An edge is creased when
+    the normals of its two faces differ by more than `angle` degrees.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices.
+    F : (m, 3) int
+        Triangles.
+    angle : float
+        Crease angle in degrees.
+
+    Returns
+    -------
+    (m, 3) bool
+        Entry k is True when the edge opposite corner k is a boundary edge,
+        an edge of more than two faces, or a crease.
+    """
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    opposite = F[:, [[1, 2], [2, 0], [0, 1]]]
+    keys = (opposite.min(axis=2) * len(V) + opposite.max(axis=2)).ravel()
+    order = np.argsort(keys, kind="stable")
+    _, start, counts = np.unique(keys[order], return_index=True, return_counts=True)
+    ends = np.zeros(len(keys), dtype=bool)
+    ends[order[np.repeat(counts != 2, counts)]] = True
+    pairs = np.flatnonzero(counts == 2)
+    first, second = order[start[pairs]], order[start[pairs] + 1]
+    corners = np.asarray(V, dtype=float)[F]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normals, axis=1)
+    # A zero-area face has no normal: its edges count as creases.
+    normals /= np.where(length > 0, length, np.inf)[:, None]
+    cosine = np.einsum("ij,ij->i", normals[first // 3], normals[second // 3])
+    creased = cosine < np.cos(np.radians(angle))
+    ends[first[creased]] = True
+    ends[second[creased]] = True
+    return ends.reshape(-1, 3)
+
+
 # Helpers of the repair side: watertightness, and input-vertex values on the cleaned mesh.
 
 

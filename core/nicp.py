@@ -50,7 +50,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from .meshutil import boundary_edge_faces, bounding_box_diagonal
+from .meshutil import boundary_edge_faces, boundary_or_crease_edge_faces, bounding_box_diagonal
 from .progress import report
 from .validate import validate_points, validated_mesh
 
@@ -88,8 +88,8 @@ def closest_on_boundary(V, F, boundary, face, closest):
     return out
 
 
-def _check_options(*, gamma, stiffness_length, max_distance, tol, max_normal_angle, max_inner,
-                   solver):
+def _check_options(*, gamma, stiffness_length, max_distance, tol, max_normal_angle, crease_angle,
+                   max_inner, solver):
     """Raise ValueError, naming the option, for a setting `NonRigidICP` cannot use."""
     for name, value in [("gamma", gamma), ("stiffness_length", stiffness_length),
                         ("max_distance", max_distance), ("tol", tol)]:
@@ -97,6 +97,8 @@ def _check_options(*, gamma, stiffness_length, max_distance, tol, max_normal_ang
             raise ValueError(f"{name} must be a positive number; got {value}")
     if max_normal_angle is not None and not 0 < max_normal_angle <= 180:
         raise ValueError("max_normal_angle must lie in (0, 180] degrees or be None")
+    if crease_angle is not None and not 0 < crease_angle <= 180:
+        raise ValueError("crease_angle must lie in (0, 180] degrees or be None")
     if int(max_inner) < 1:
         raise ValueError("max_inner must be at least 1")
     if solver not in SOLVERS:
@@ -267,6 +269,11 @@ class NonRigidICP:
         many degrees get weight zero; None disables the test.
     exclude_boundary : bool
         Give weight zero to correspondences on the target's boundary.
+    crease_angle : float or None
+        With `exclude_boundary`, also give weight zero to correspondences on
+        target edges whose two faces' normals differ by more than this many
+        degrees: where a closed scan's surface turns onto a break face, which
+        is its boundary in all but name. None: the boundary only.
     landmarks : tuple (k,) int and (k, 3) float, optional
         Source vertex indices and the target positions they must reach.
     landmark_weight : float
@@ -301,6 +308,7 @@ class NonRigidICP:
         max_distance=0.01,
         max_normal_angle=60.0,
         exclude_boundary=True,
+        crease_angle=None,
         landmarks=None,
         landmark_weight=1.0,
         tol=1e-3,
@@ -314,7 +322,7 @@ class NonRigidICP:
         target = validated_mesh(target_V, target_F, validated)
         _check_options(gamma=gamma, stiffness_length=stiffness_length,
                        max_distance=max_distance, tol=tol, max_normal_angle=max_normal_angle,
-                       max_inner=max_inner, solver=solver)
+                       crease_angle=crease_angle, max_inner=max_inner, solver=solver)
 
         self._input_V = validate_points(source_V, "source_V").copy()
         self._source = source
@@ -323,6 +331,7 @@ class NonRigidICP:
         self.max_distance = float(max_distance)
         self.max_normal_angle = max_normal_angle
         self.exclude_boundary = bool(exclude_boundary)
+        self.crease_angle = crease_angle
         self.landmark_weight = float(landmark_weight)
         self.tol = float(tol)
         self.max_inner = int(max_inner)
@@ -348,9 +357,12 @@ class NonRigidICP:
         self._tree = igl.AABB()
         self._tree.init(TV, target.F)
         self._target_normals = igl.per_face_normals(TV, target.F, np.array([0.0, 0.0, 1.0]))
-        self._target_boundary = (
-            boundary_edge_faces(target.F, len(TV)) if self.exclude_boundary else None
-        )
+        if not self.exclude_boundary:
+            self._target_boundary = None
+        elif crease_angle is None:
+            self._target_boundary = boundary_edge_faces(target.F, len(TV))
+        else:
+            self._target_boundary = boundary_or_crease_edge_faces(TV, target.F, crease_angle)
         self.transforms = None
         self.weights = None
         self._deformed = None
@@ -418,7 +430,11 @@ class NonRigidICP:
 
     @property
     def target_boundary(self):
-        """(q, 3) bool, `boundary_edge_faces` of the target; None without `exclude_boundary`."""
+        """(q, 3) bool: the target's edges that end its surface; None without `exclude_boundary`.
+
+        Its boundary (`boundary_edge_faces`), and with `crease_angle` its creases too
+        (`boundary_or_crease_edge_faces`).
+        """
         return self._target_boundary
 
     def _correspondences(self, P, lower=None):

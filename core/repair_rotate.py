@@ -456,7 +456,9 @@ def _blended(CV, CF, target_V, target_F, diag, settings, progress):
     """
     target_diag = bounding_box_diagonal(target_V)
     registration = NonRigidICP(CV, CF, target_V, target_F, validated=True,
-                               max_distance=settings.max_distance * diag / target_diag)
+                               max_distance=settings.max_distance * diag / target_diag,
+                               max_normal_angle=settings.normal_angle,
+                               crease_angle=settings.crease_angle)
     return registration.run(stiffness=settings.stiffness, progress=progress), registration
 
 

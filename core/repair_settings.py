@@ -15,6 +15,18 @@ import numpy as np
 
 from .nicp import DEFAULT_STIFFNESS
 
+# The blend's correspondence tests (degrees), compared in benchmarks/blend_creases.py.
+BLEND_NORMAL_ANGLE = 60.0
+BLEND_CREASE_ANGLE = 60.0
+
+
+def _check_angles(settings):
+    if not np.isfinite(settings.normal_angle) or not 0 < settings.normal_angle <= 180:
+        raise ValueError(f"normal_angle must lie in (0, 180] degrees; got {settings.normal_angle}")
+    crease = settings.crease_angle
+    if crease is not None and (not np.isfinite(crease) or not 0 < crease <= 180):
+        raise ValueError(f"crease_angle must lie in (0, 180] degrees or be None; got {crease}")
+
 
 def _check_non_negative(settings, names):
     for name in names:
@@ -47,6 +59,15 @@ class RotateSettings:
         Stiffness schedule of the non-rigid ICP (see `core.nicp`).
     blend : bool
         Blend each copy by non-rigid ICP; False places rigid copies.
+    normal_angle : float
+        The blend drops correspondences whose source and target normals
+        differ by more than this many degrees.
+    crease_angle : float or None
+        The blend drops correspondences on target edges creased by more than
+        this many degrees: on a closed scan of a broken pot the wall turns
+        there onto a break face, which pulled copies off the wall. None: on
+        the target's boundary only, as before (`benchmarks/blend_creases.py`
+        compares them).
     """
 
     mode: ClassVar[str] = "rotate"
@@ -57,11 +78,14 @@ class RotateSettings:
     trim_distance: float = 0.01
     stiffness: tuple = DEFAULT_STIFFNESS
     blend: bool = True
+    normal_angle: float = BLEND_NORMAL_ANGLE
+    crease_angle: float | None = BLEND_CREASE_ANGLE
 
     def __post_init__(self):
         if int(self.max_copies) < 0:
             raise ValueError("max_copies must be >= 0")
         _check_non_negative(self, ("overlap", "max_distance", "trim_distance", "min_gain"))
+        _check_angles(self)
 
 
 @dataclass(frozen=True)
@@ -102,6 +126,8 @@ class AutoSettings:
         Non-rigid ICP stiffness schedule for the copies.
     blend : bool
         Blend the copies by non-rigid ICP (False: rigid copies).
+    normal_angle, crease_angle : float, float or None
+        The blend's correspondence tests (see `RotateSettings`).
     complete_base : bool
         Infer a base lost all round, with nothing below the break to show
         where it was: the lowest wall is continued down its own curve (at
@@ -122,6 +148,8 @@ class AutoSettings:
     max_copies: int = 12
     stiffness: tuple = DEFAULT_STIFFNESS
     blend: bool = True
+    normal_angle: float = BLEND_NORMAL_ANGLE
+    crease_angle: float | None = BLEND_CREASE_ANGLE
     complete_base: bool = False
     segments: int | None = None
     fill_tolerance: float = 0.01
@@ -130,11 +158,13 @@ class AutoSettings:
         if int(self.max_copies) < 0:
             raise ValueError("max_copies must be >= 0")
         _check_non_negative(self, ("fill_tolerance",))
+        _check_angles(self)
 
     def rotate(self):
         """The settings of the rotate stage."""
         return RotateSettings(max_copies=self.max_copies, stiffness=self.stiffness,
-                              blend=self.blend)
+                              blend=self.blend, normal_angle=self.normal_angle,
+                              crease_angle=self.crease_angle)
 
 
 SETTINGS = {cls.mode: cls for cls in (AutoSettings, RotateSettings, RevolveSettings)}

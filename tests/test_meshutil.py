@@ -5,6 +5,7 @@ from helpers import box_mesh, sphere_mesh
 
 from core.meshutil import (
     boundary_edge_faces,
+    boundary_or_crease_edge_faces,
     bounding_box_diagonal,
     foot_on_line,
     frame_from_direction,
@@ -156,6 +157,24 @@ def test_boundary_edge_faces_of_a_closed_and_an_open_mesh():
     assert len(rim) == on_boundary.sum() > 0
     degree = np.bincount(rim.ravel())
     assert set(degree[degree > 0].tolist()) == {2}
+
+
+def test_boundary_or_crease_edge_faces_of_a_box_a_sphere_and_a_cap():
+    V, F = box_mesh(subdivisions=2)
+    ends = boundary_or_crease_edge_faces(V, F, 60.0)
+    # The box's 12 edges, each split in 4, seen from the faces on both sides.
+    assert ends.sum() == 12 * 4 * 2
+    corners = V[F]
+    for k in range(3):
+        middle = (corners[:, (k + 1) % 3] + corners[:, (k + 2) % 3]) / 2
+        # The middle of an edge along the box's edge lies on two sides of the box at once.
+        assert np.array_equal(ends[:, k], (np.abs(middle) > 0.49).sum(axis=1) >= 2)
+    assert not boundary_or_crease_edge_faces(V, F, 95.0).any()
+    SV, SF = sphere_mesh(2)
+    assert not boundary_or_crease_edge_faces(SV, SF, 60.0).any()
+    sub_V, sub_F, _ = submesh(SV, SF, (SV[SF][:, :, 2] > 0).all(axis=1))
+    assert np.array_equal(boundary_or_crease_edge_faces(sub_V, sub_F, 60.0),
+                          boundary_edge_faces(sub_F, len(sub_V)))
 
 
 def test_is_watertight_for_a_closed_box_but_not_an_open_or_flipped_one():

@@ -2,7 +2,8 @@ import igl
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from helpers import diagonal
+from helpers import box_mesh, diagonal
+from scipy.spatial import Delaunay
 
 from core.nicp import NonRigidICP, _area_and_stiffness, _NormalMatrix, nonrigid_icp
 from devtools.synthetic import make_pot, swell
@@ -188,6 +189,25 @@ def test_far_vertices_are_skipped_without_changing_weights(pot):
     assert np.all(np.isinf(sqrD[skip])) and np.array_equal(closest[skip], out[skip])
     assert np.array_equal(sqrD[near], sqrD_all[near]) and np.array_equal(face[near], face_all[near])
     assert np.array_equal(closest[near], closest_all[near])
+
+
+def test_creases_of_a_closed_target_end_it_as_a_boundary_would():
+    """A patch reaching past the top of a closed box: past the crease nothing holds it."""
+    TV, TF = box_mesh(subdivisions=4)
+    x, y = np.meshgrid(np.linspace(0.1, 0.7, 61), np.linspace(-0.3, 0.3, 61), indexing="ij")
+    V = np.c_[x.ravel(), y.ravel(), np.full(x.size, 0.5)]
+    F = Delaunay(V[:, :2]).simplices
+    past_the_edge = V[:, 0] > 0.5 + 1e-9
+    with_creases = NonRigidICP(V, F, TV, TF, crease_angle=60.0)
+    with_creases.run(stiffness=(2.0,))
+    assert with_creases.weights[~past_the_edge].mean() > 0.95
+    assert not with_creases.weights[past_the_edge].any()
+    boundary_only = NonRigidICP(V, F, TV, TF)
+    boundary_only.run(stiffness=(2.0,))
+    # Without the crease test, the points just past the edge match the edge itself.
+    assert boundary_only.weights[past_the_edge].any()
+    with pytest.raises(ValueError, match="crease_angle"):
+        NonRigidICP(V, F, TV, TF, crease_angle=0.0)
 
 
 def test_progress_is_reported(pot):
