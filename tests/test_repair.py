@@ -196,6 +196,10 @@ def test_settings_objects_and_options_reach_the_algorithm(case):
         repairer.run(mode="revolve", settings=RotateSettings())
     with pytest.raises(ValueError, match="fill_tolerance must be a non-negative"):
         repairer.run(mode="revolve", fill_tolerance=-1.0)
+    with pytest.raises(ValueError, match="normal_angle must lie in"):
+        repairer.run(mode="rotate", normal_angle=0.0)
+    with pytest.raises(ValueError, match="crease_angle must lie in"):
+        repairer.run(mode="auto", crease_angle=float("nan"))
 
 
 @pytest.fixture

@@ -172,3 +172,26 @@ def test_bad_input(case):
     bad[0, 1] = np.inf
     with pytest.raises(ValueError, match="NaN or infinite"):
         repair_rotate(bad, F, axis, full)
+
+
+def test_copies_blend_onto_a_closed_break_without_sliding_onto_its_break_face():
+    """A closed broken jar: copies stay on the wall where it turns onto the break face."""
+    from core.completion import CompletionReference
+    from core.support import symmetric_support
+    from devtools.synthetic import fracture_pot
+
+    pot = make_pot("jar", rng=0, n_vertices=6000)
+    broken = fracture_pot(pot, 1, 0.15, rng=1)
+    mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
+    reference = CompletionReference(pot.V, pot.F, n_points=20000, rng=1)
+    diag = diagonal(pot.V)
+    scores, off_wall = {}, {}
+    for crease in (60.0, None):
+        result = repair_rotate(broken.V, broken.F, broken.axis, mask, crease_angle=crease)
+        scores[crease] = reference.score(result.repaired_V, result.repaired_F)
+        distance = np.sqrt(igl.point_mesh_squared_distance(result.fill_V, pot.V, pot.F)[0])
+        off_wall[crease] = np.percentile(distance, 90) / diag
+    assert off_wall[60.0] < 0.001
+    # Matched to the crease and the break face, the copies were pulled off the wall.
+    assert off_wall[None] > 1.5 * off_wall[60.0]
+    assert scores[60.0] > scores[None] + 0.002 > reference.score(broken.V, broken.F)
