@@ -115,14 +115,15 @@ def main(argv=None):
     parser.add_argument("--vertices", type=int, default=50_000)
     parser.add_argument("--points", type=int, default=100_000)
     parser.add_argument("--rows-json", type=Path, default=None)
-    parser.add_argument("--from-json", type=Path, default=None,
-                        help="make the table from saved rows instead of running")
+    parser.add_argument("--from-json", type=Path, nargs="*", default=None,
+                        help="make the table from saved rows (of runs split over several "
+                             "processes) instead of running")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" /
                         "blend_creases.md")
     args = parser.parse_args(argv)
     settings = [parse_setting(s) for s in args.settings]
     if args.from_json:
-        rows = json.loads(args.from_json.read_text())
+        rows = [row for path in args.from_json for row in json.loads(path.read_text())]
     else:
         rows = run(args.damage, args.kinds, args.handles, settings, args.modes, args.vertices,
                    args.points)

@@ -12,6 +12,10 @@ that lands in uncovered cells plus a margin, blends it onto the existing
 surface (original and copies placed so far) by non-rigid ICP, and trims the
 faces that duplicate existing surface. Steps repeat while coverage grows,
 which repairs severe damage incrementally, as the paper does.
+
+The blend matches no point where the existing surface ends: on its boundary,
+and on edges creased by more than `RotateSettings.crease_angle`, which is
+where a closed scan's wall turns onto its break face.
 """
 
 from __future__ import annotations
