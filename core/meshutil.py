@@ -365,13 +365,20 @@ def boundary_edge_faces(F, n):
     (m, 3) bool
         Entry k is True when the edge opposite corner k is a boundary edge.
     """
-    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
-    # Edge k of each face joins corners k + 1 and k + 2; as one integer per undirected edge,
-    # a boundary edge is one whose integer occurs once.
-    opposite = F[:, [[1, 2], [2, 0], [0, 1]]]
-    keys = opposite.min(axis=2) * n + opposite.max(axis=2)
-    _, index, counts = np.unique(keys.ravel(), return_inverse=True, return_counts=True)
+    # A boundary edge is one whose integer occurs once.
+    _, index, counts = np.unique(_face_edge_keys(F, n), return_inverse=True,
+                                 return_counts=True)
     return (counts[index] == 1).reshape(-1, 3)
+
+
+def _face_edge_keys(F, n):
+    """(3 m,) int: one integer per undirected edge, for edge k of each face in turn.
+
+    Edge k of a face joins its corners k + 1 and k + 2.
+    """
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    opposite = F[:, [[1, 2], [2, 0], [0, 1]]]
+    return (opposite.min(axis=2) * n + opposite.max(axis=2)).ravel()
 
 
 def boundary_or_crease_edge_faces(V, F, angle):
@@ -397,8 +404,7 @@ def boundary_or_crease_edge_faces(V, F, angle):
         an edge of more than two faces, or a crease.
     """
     F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
-    opposite = F[:, [[1, 2], [2, 0], [0, 1]]]
-    keys = (opposite.min(axis=2) * len(V) + opposite.max(axis=2)).ravel()
+    keys = _face_edge_keys(F, len(V))
     order = np.argsort(keys, kind="stable")
     _, start, counts = np.unique(keys[order], return_index=True, return_counts=True)
     ends = np.zeros(len(keys), dtype=bool)
