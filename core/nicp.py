@@ -25,7 +25,9 @@ the paper's schedule (equally spaced from 2 to 1) with the default
 Correspondences farther than ``max_distance`` (1 % of the diagonal, as in the
 paper) get weight zero, so geometry that has no counterpart on the target
 keeps its shape instead of collapsing onto it; so do correspondences on the
-target's boundary and those whose normals disagree. A vertex's last distance
+target's boundary (with ``crease_angle``, also on its sharp creases, where a
+closed surface ends as sharply as at a boundary) and those whose normals
+disagree. A vertex's last distance
 minus the steps it has taken since bounds its distance from below: it is
 looked up again only once that bound is within ``max_distance``, which leaves
 out most of a copy that is far from the surface (the weights are the same).
