@@ -61,6 +61,9 @@ MAX_EMPTY_BRIDGE = 2.0 / 3.0
 # A wall thickness measured near a stretch seen from one side that differs from the
 # median by at most this share is within the measurements' scatter: the median is kept.
 LOCAL_THICKNESS_SCATTER = 0.15
+# One over this many times the median is not a wall's: its two sides belong to different
+# walls (a lip sherd facing the body across the air), and the median is kept.
+MAX_LOCAL_THICKNESS = 2.0
 
 
 @dataclass
@@ -344,8 +347,9 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, measured=None, min
     walls. Behind each of their samples, against its outward normal, a wall
     thickness is added: the median `thickness`, or that measured nearest to
     the stretch where both sides are seen (`nearest_wall_thickness`) where
-    it differs from the median by more than `LOCAL_THICKNESS_SCATTER`, so
-    that a floor beside a thin wall is not given a thicker rim's thickness.
+    it differs from the median by more than `LOCAL_THICKNESS_SCATTER` (and is
+    at most `MAX_LOCAL_THICKNESS` times it), so that a floor beside a thin
+    wall is not given a thicker rim's thickness.
     Needs consistently oriented normals; without them nothing is done.
 
     Parameters
@@ -389,7 +393,8 @@ def thicken_one_sided_walls(section, grid, rh, n2, thickness, measured=None, min
         for label in np.unique(which):
             local = nearest_wall_thickness(samples[which == label], at[wall], distance[wall],
                                            thickness)
-            if local is not None and abs(local / thickness - 1.0) > LOCAL_THICKNESS_SCATTER:
+            if (local is not None and abs(local / thickness - 1.0) > LOCAL_THICKNESS_SCATTER
+                    and local <= MAX_LOCAL_THICKNESS * thickness):
                 depth[which == label] = local
     normal = sign * sample_normals / np.linalg.norm(sample_normals, axis=1, keepdims=True)
     steps = np.linspace(0.0, 1.0, int(np.ceil(2 * depth.max() / pixel)) + 1)

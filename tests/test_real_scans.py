@@ -317,3 +317,28 @@ def test_a_pitcher_gets_no_lip_above_its_spout_or_handle_root(damage):
     for mode in ("auto", "rotate", "revolve"):
         result = repairer.run(mode=mode, rng=case_seed)
         assert reference.score(*result.repaired) >= e_input, mode
+
+
+def test_a_lip_sherd_facing_the_body_across_the_air_is_not_measured_as_one_wall():
+    """benchmarks/real_repair.py's rim + lip sherd break of saucer_s17_mocha (its seed, the
+    axis and support detected on the broken scan). Seen from one side only, the sherd took
+    the wall thickness measured nearest to it, which spanned the air between the sherd
+    and the body (11.8 times the median), and the revolved slab scored E 0.365 against
+    0.858 for the input in auto and revolve mode. A local thickness over twice the median
+    is not a wall's: the median is kept."""
+    from benchmarks.completion import detected_axis
+    from benchmarks.real_repair import DAMAGE
+    from core.completion import CompletionReference
+    from core.repair import Repairer
+
+    place = [Path(r["file"]).stem for r in index()["scans"]].index("saucer_s17_mocha")
+    intact = scan("saucer_s17_mocha")
+    case_seed = 10 * place + list(DAMAGE).index("rim + lip sherd") + 1
+    broken = DAMAGE["rim + lip sherd"][1](intact, case_seed)
+    axis, support = detected_axis(broken, case_seed)
+    reference = CompletionReference(intact.V, intact.F, n_points=200_000, rng=0)
+    e_input = reference.score(broken.V, broken.F)
+    repairer = Repairer(broken.V, broken.F, axis, support)
+    for mode in ("revolve", "auto"):
+        result = repairer.run(mode=mode, rng=case_seed, stitch=False)
+        assert reference.score(*result.repaired) >= e_input, mode
