@@ -17,7 +17,8 @@ extraction works on an occupancy image of those (r, h) samples:
    surface and bridges an open end) and hole-filled; the largest component
    is the section; a stretch thinner than 0.6 wall thicknesses (a wall seen
    from one side only) is given the wall thickness behind its samples (that
-   measured nearest to it where that differs clearly from the median), and
+   measured nearest to it where that differs clearly from the median, up to
+   twice it), and
    separate parts are joined by walls
    across the gaps, except across what lines of sight between two surfaces
    show as air (the hollow of a foot ring); a base
