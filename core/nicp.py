@@ -90,6 +90,17 @@ def closest_on_boundary(V, F, boundary, face, closest):
     return out
 
 
+def target_surface_ends(V, F, crease_angle=None):
+    """(m, 3) bool: the edges of each face that end the surface (`NonRigidICP`'s test).
+
+    Its boundary edges, and with `crease_angle` (degrees) its non-manifold
+    edges and those creased by more than that angle.
+    """
+    if crease_angle is None:
+        return boundary_edge_faces(F, len(V))
+    return boundary_or_crease_edge_faces(V, F, crease_angle)
+
+
 def _check_options(*, gamma, stiffness_length, max_distance, tol, max_normal_angle, crease_angle,
                    max_inner, solver):
     """Raise ValueError, naming the option, for a setting `NonRigidICP` cannot use."""
@@ -276,6 +287,10 @@ class NonRigidICP:
         target edges whose two faces' normals differ by more than this many
         degrees: where a closed scan's surface turns onto a break face, which
         is its boundary in all but name. None: the boundary only.
+    target_ends : (q, 3) bool, optional
+        The target's edges that end its surface, as `target_boundary` would
+        find them with these options, when the caller already has them (a
+        target grown by disjoint parts: its ends are theirs side by side).
     landmarks : tuple (k,) int and (k, 3) float, optional
         Source vertex indices and the target positions they must reach.
     landmark_weight : float
@@ -311,6 +326,7 @@ class NonRigidICP:
         max_normal_angle=60.0,
         exclude_boundary=True,
         crease_angle=None,
+        target_ends=None,
         landmarks=None,
         landmark_weight=1.0,
         tol=1e-3,
@@ -361,10 +377,10 @@ class NonRigidICP:
         self._target_normals = igl.per_face_normals(TV, target.F, np.array([0.0, 0.0, 1.0]))
         if not self.exclude_boundary:
             self._target_boundary = None
-        elif crease_angle is None:
-            self._target_boundary = boundary_edge_faces(target.F, len(TV))
+        elif target_ends is not None:
+            self._target_boundary = np.asarray(target_ends, dtype=bool).reshape(-1, 3)
         else:
-            self._target_boundary = boundary_or_crease_edge_faces(TV, target.F, crease_angle)
+            self._target_boundary = target_surface_ends(TV, target.F, crease_angle)
         self.transforms = None
         self.weights = None
         self._deformed = None

@@ -29,7 +29,7 @@ import numpy as np
 from .axis import Axis, frame_from_axis
 from .fill_check import drop_small_parts
 from .meshutil import boundary_edge_faces, bounding_box_diagonal, submesh, support_on_clean
-from .nicp import NonRigidICP, closest_on_boundary
+from .nicp import NonRigidICP, closest_on_boundary, target_surface_ends
 from .progress import report, sub_progress
 from .repair_settings import RotateSettings, resolve_settings
 from .validate import MIN_FACES, MIN_VERTICES, validated_mesh
@@ -406,6 +406,10 @@ def _place_copies(coverage, settings, timings, progress):
     fills, angles, notes = [], [], []
     used_shifts = {0}
     target_V, target_F = coverage.OV, coverage.OF
+    # The copies share no vertex with the original nor with each other, so the grown
+    # target's surface ends are those of its parts side by side: each found once.
+    target_ends = (target_surface_ends(target_V, target_F, settings.crease_angle)
+                   if settings.blend else None)
     for copy_index in range(max_copies):
         step_progress = sub_progress(progress, copy_index / max_copies,
                                      (copy_index + 1) / max_copies)
@@ -424,8 +428,8 @@ def _place_copies(coverage, settings, timings, progress):
         t = time.perf_counter()
         registration = None
         if settings.blend:
-            CV, registration = _blended(CV, CF, target_V, target_F, coverage.diag, settings,
-                                        sub_progress(step_progress, 0.1, 0.9))
+            CV, registration = _blended(CV, CF, target_V, target_F, target_ends, coverage.diag,
+                                        settings, sub_progress(step_progress, 0.1, 0.9))
         timings["nicp"] += time.perf_counter() - t
         t = time.perf_counter()
         FV, FF = _trimmed(CV, CF, target_V, target_F, settings.trim_distance * coverage.diag,
@@ -444,6 +448,9 @@ def _place_copies(coverage, settings, timings, progress):
         angles.append(float(np.degrees(angle)))
         target_V = np.vstack([target_V, FV])
         target_F = np.vstack([target_F, FF + (len(target_V) - len(FV))])
+        if target_ends is not None:
+            target_ends = np.vstack([target_ends,
+                                     target_surface_ends(FV, FF, settings.crease_angle)])
         report(step_progress, 1.0, f"rotate repair: placed copy {copy_index + 1} "
                f"at {angles[-1]:.1f} deg")
         if growth < settings.min_gain * coverage.n_active:
@@ -452,17 +459,18 @@ def _place_copies(coverage, settings, timings, progress):
     return fills, angles, notes
 
 
-def _blended(CV, CF, target_V, target_F, diag, settings, progress):
+def _blended(CV, CF, target_V, target_F, target_ends, diag, settings, progress):
     """The copy's vertices blended onto the existing surface by non-rigid ICP, and the ICP.
 
     The copy and the target are built from the validated original (rigid
-    copies, sub-meshes and earlier blends), so they are not validated again.
+    copies, sub-meshes and earlier blends), so they are not validated again;
+    `target_ends` are the target's `core.nicp.target_surface_ends`.
     """
     target_diag = bounding_box_diagonal(target_V)
     registration = NonRigidICP(CV, CF, target_V, target_F, validated=True,
                                max_distance=settings.max_distance * diag / target_diag,
                                max_normal_angle=settings.normal_angle,
-                               crease_angle=settings.crease_angle)
+                               crease_angle=settings.crease_angle, target_ends=target_ends)
     return registration.run(stiffness=settings.stiffness, progress=progress), registration
 
 

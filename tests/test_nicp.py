@@ -5,7 +5,13 @@ import scipy.sparse as sp
 from helpers import box_mesh, diagonal
 from scipy.spatial import Delaunay
 
-from core.nicp import NonRigidICP, _area_and_stiffness, _NormalMatrix, nonrigid_icp
+from core.nicp import (
+    NonRigidICP,
+    _area_and_stiffness,
+    _NormalMatrix,
+    nonrigid_icp,
+    target_surface_ends,
+)
 from devtools.synthetic import make_pot, swell
 
 
@@ -208,6 +214,18 @@ def test_creases_of_a_closed_target_end_it_as_a_boundary_would():
     assert boundary_only.weights[past_the_edge].any()
     with pytest.raises(ValueError, match="crease_angle"):
         NonRigidICP(V, F, TV, TF, crease_angle=0.0)
+
+
+def test_surface_ends_of_disjoint_parts_are_theirs_side_by_side(pot):
+    """What the rotate repair relies on to find a grown target's ends once per part."""
+    BV, BF = box_mesh(subdivisions=2)
+    V = np.vstack([pot.V, BV + 10.0])
+    F = np.vstack([pot.F, BF + len(pot.V)])
+    for crease in (None, 60.0):
+        parts = np.vstack([target_surface_ends(pot.V, pot.F, crease),
+                           target_surface_ends(BV, BF, crease)])
+        np.testing.assert_array_equal(target_surface_ends(V, F, crease), parts)
+    assert target_surface_ends(BV, BF, 60.0).any() and not target_surface_ends(BV, BF).any()
 
 
 def test_progress_is_reported(pot):
