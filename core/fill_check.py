@@ -20,7 +20,14 @@ from scipy.sparse import coo_matrix, csgraph
 from scipy.spatial import cKDTree
 
 from .axis import frame_from_axis
-from .meshutil import boundary_edge_faces, occupancy, ragged_ranges, submesh, winding_number
+from .meshutil import (
+    boundary_edge_faces,
+    boundary_or_crease_edge_faces,
+    occupancy,
+    ragged_ranges,
+    submesh,
+    winding_number,
+)
 
 # Connected parts of a checked fill below this many triangles are crumbs.
 MIN_PART_FACES = 10
@@ -28,6 +35,13 @@ MIN_PART_FACES = 10
 HOLLOWS_GRID_POINTS = 60_000
 # About this many of the points the fill turns outside (or inside) are put down to its parts.
 HOLLOWS_SAMPLES = 4000
+# A closed scan's surface turns onto its break faces at creases of more than this many
+# degrees (the copies' blend uses the same default, `BLEND_CREASE_ANGLE`).
+BREAK_CREASE_ANGLE = 60.0
+# A break face crosses the wall: every point of it lies within about a wall thickness of
+# its creases, more where it crosses obliquely (at 2, fill across urn_natural's oblique
+# break was dropped: E 0.002 lower; at 3 and 4 it is kept).
+CLOSED_BREAK_REACH = 3.0
 
 
 def _to_half_plane(P, axis):
@@ -191,8 +205,10 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     nearest point is on the border; so is fill across a hole, which meets the
     hole's edge edge on, not in front. An input without a border (a closed
     scan of a broken pot) has its breaks as surface too, on the support
-    like the wall they cut through, so nothing there tells an intact end
-    from a break: no triangle is dropped. Pinholes do not count as a border
+    like the wall they cut through; its wall turns onto them at creases
+    (`BREAK_CREASE_ANGLE`), so there the creases take the border's place,
+    with `CLOSED_BREAK_REACH` times the reach: a break face lies near its
+    creases, a rounded lip has none. Pinholes do not count as a border
     (`break_border_edges`). Off the support (a spout, a handle's root) the
     surface may be intact or a break's worn edge, so a triangle in front of
     it is dropped only with its whole connected part (`parts`) when every
@@ -209,7 +225,8 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     support : (n,) bool
         The input's vertices on the symmetric support.
     border_reach : float
-        Distance from the open border within which the input's surface is a break.
+        Distance from the open border within which the input's surface is a break
+        (from a crease, on a closed input: `CLOSED_BREAK_REACH` times it).
     min_cos : float
         Cosine of the widest angle between the offset and the normal.
     parts : (k,) int, optional
@@ -221,6 +238,14 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     (k,) bool
     """
     ends = break_border_edges(original_V, original_F, border_reach)
+    if len(ends) == 0:
+        # Closed: the breaks end the wall at creases, and their faces lie near them
+        # (a pinhole's edges are no crease).
+        F = np.asarray(original_F, dtype=np.int64)
+        creased = (boundary_or_crease_edge_faces(original_V, F, BREAK_CREASE_ANGLE)
+                   & ~boundary_edge_faces(F, len(original_V)))
+        ends = F[:, [[1, 2], [2, 0], [0, 1]]][creased]
+        border_reach = CLOSED_BREAK_REACH * border_reach
     if len(ends) == 0:
         return np.zeros(len(centroids), dtype=bool)
     # The pseudonormal (angle-weighted at a vertex, the mean at an edge): a point over a

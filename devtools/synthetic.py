@@ -917,6 +917,16 @@ def fracture_solids(pot, fragments=1, size=0.15, rng=None, segments=None):
         manifold3d.Manifold()
 
 
+def _inside_out(part):
+    """A manifold3d solid with its triangles turned: a void as the solid it encloses."""
+    import manifold3d
+
+    mesh = part.to_mesh64()
+    return manifold3d.Manifold(manifold3d.Mesh64(
+        vert_properties=np.array(np.asarray(mesh.vert_properties)[:, :3], dtype=float),
+        tri_verts=np.array(np.asarray(mesh.tri_verts)[:, ::-1], dtype=np.uint64)))
+
+
 def fracture_pot(pot, fragments=1, size=0.15, rng=None, min_part=0.01):
     """Break rough fragments out of a closed pot, leaving a closed solid with break faces.
 
@@ -924,9 +934,9 @@ def fracture_pot(pot, fragments=1, size=0.15, rng=None, min_part=0.01):
     is a closed solid. Here the blobs of `fracture_solids` are subtracted from
     the intact pot by manifold3d's exact boolean difference: the result is a
     closed, edge-manifold, outward-oriented solid whose break faces are the
-    blobs' surface inside the wall. Separate parts with less than `min_part`
-    of the remaining volume (crumbs) are dropped; parts that stay are kept in
-    place.
+    blobs' surface inside the wall. Separate solid parts with less than
+    `min_part` of the remaining volume (crumbs) are dropped; parts that stay
+    are kept in place, and so are voids (a hollow closed inside the pot).
 
     Parameters
     ----------
@@ -966,6 +976,11 @@ def fracture_pot(pot, fragments=1, size=0.15, rng=None, min_part=0.01):
         raise ValueError("nothing of the pot remains")
     kept = [part for part, v in zip(parts, volumes, strict=True) if v >= min_part * volumes.sum()]
     broken = manifold3d.Manifold.batch_boolean(kept, manifold3d.OpType.Add)
+    # A part of negative volume is a void inside another (a closed vessel's hollow): the
+    # union of the solid parts fills it, so it is cut out again.
+    voids = [_inside_out(part) for part, v in zip(parts, volumes, strict=True) if v < 0]
+    if voids:
+        broken = broken - manifold3d.Manifold.batch_boolean(voids, manifold3d.OpType.Add)
     mesh = broken.to_mesh64()
     V = np.asarray(mesh.vert_properties, dtype=float)[:, :3].copy()
     F = np.asarray(mesh.tri_verts, dtype=np.int64).copy()

@@ -7,9 +7,11 @@ whose lip height varies with the angle, with a hole knocked through its
 wall; the fill closes the hole and adds nothing above the lip at its angle.
 """
 
+import igl
 import numpy as np
 import pytest
-from helpers import closed_polygon, sphere_mesh
+from helpers import closed_polygon, diagonal, sphere_mesh
+from scipy.spatial import cKDTree
 
 from core.axis import Axis
 from core.completion import completion_score
@@ -18,6 +20,7 @@ from core.meshutil import submesh
 from core.repair import Repairer
 from core.repair_revolve import revolve_profile
 from core.support import symmetric_support
+from devtools.synthetic import fracture_pot, make_pot
 
 HEIGHT = 2.0
 # The lip is 2.0 high at angle 0 and 1.6 opposite; the wall below 1.0 is level.
@@ -92,6 +95,30 @@ def test_fill_in_front_of_an_intact_face_is_beyond_it_and_at_a_break_is_not():
     assert beyond_intact_end(points, V, F, support, 0.1).tolist() == [True, False, False,
                                                                         False]
     assert not beyond_intact_end(points, V, F, support, 0.35).any()
+
+
+def test_a_closed_input_breaks_at_its_creases_not_on_its_smooth_wall():
+    # A closed jar with a fragment subtracted: its wall turns onto the break faces at
+    # creases. The intact jar's surface the fragment took (what a fill restores) lies in
+    # front of the break faces, near their creases: kept. Points in front of the smooth
+    # wall away from the break and the rim (a lip carried round where the jar has none)
+    # are beyond.
+    pot = make_pot("jar", rng=4, n_vertices=6000)
+    broken = fracture_pot(pot, 1, 0.15, rng=3)
+    V, F = broken.V, broken.F
+    support = np.ones(len(V), dtype=bool)
+    thickness = 0.04 * diagonal(pot.V)
+    lost = pot.V[pot.F].mean(axis=1)
+    lost = lost[cKDTree(V).query(lost)[0] > 0.5 * thickness]
+    assert len(lost) > 50
+    assert beyond_intact_end(lost, V, F, support, thickness).mean() < 0.05
+    far = cKDTree(V[broken.source < 0]).query(pot.V)[0] > 6 * thickness
+    height = (pot.V - pot.axis.point) @ pot.axis.direction
+    wall = height < height.min() + 0.8 * np.ptp(height)
+    normals = igl.per_vertex_normals(pot.V, pot.F)
+    in_front = (pot.V + 0.3 * thickness * normals)[far & wall][::20]
+    assert len(in_front) > 20
+    assert beyond_intact_end(in_front, V, F, support, thickness).all()
 
 
 def test_a_closed_input_shows_no_break_so_nothing_is_beyond_an_intact_end():

@@ -291,14 +291,17 @@ def test_fill_that_turns_the_input_inside_outside_is_dropped(stem):
     _assert_cut_base_repairs_keep_the_input(stem, 0.07, "hollows input")
 
 
-@pytest.mark.parametrize("damage", ["chunk", "rim + lip sherd"])
+@pytest.mark.parametrize("damage", ["chunk", "rim + lip sherd", "fractured"])
 def test_a_pitcher_gets_no_lip_above_its_spout_or_handle_root(damage):
     """Cases of benchmarks/real_repair.py (its seeds, the axis and support detected on the
     broken scan). The profile carries the pitcher's highest lip all round; above the spout
     and the handle's root, which are off the support, it revolved small lip parts in front
     of the input's surface (chunk: E 0.9944-0.9959 against 0.9962 for the input), and below
     a rim lost all round a ring facing the axis turned the barely-inside region across the
-    cut outside (0.794 against 0.805). Every mode now scores at least its input."""
+    cut outside (0.794 against 0.805). Broken closed (a fragment subtracted exactly), the
+    scan has no border to tell its breaks by, and the lip went all round its rim in auto
+    and revolve mode (0.9450 and 0.9328 against 0.9452): its breaks are told by their
+    creases. Every mode now scores at least its input."""
     from benchmarks.completion import detected_axis
     from benchmarks.real_repair import DAMAGE
     from benchmarks.real_scans import load_index
