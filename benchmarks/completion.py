@@ -8,7 +8,8 @@ of issue 11, made by other breaking processes: a band lost all the way round
 sherd left or nothing below) and several sherds lost (`shatter_pot`). All these
 leave the break open, as a scan of the surface alone would; the "fractured"
 rows are closed broken pots, as real broken pots are scanned with their break
-faces (`fracture_pot`: fragments subtracted by an exact boolean). Each broken
+faces (`fracture_pot`: fragments subtracted by an exact boolean; "fractured worn"
+with the break edges worn round, as on an old sherd, by `wear_breaks`). Each broken
 pot is repaired about the axis and support that `core.detect.detect_axis`
 finds on it, as a restorer would run it (`--axis true` uses the true ones),
 in every mode of `core.repair`, stitched as the command line's `--out` is
@@ -26,7 +27,8 @@ Run from the repository root::
 
     python benchmarks/completion.py
     python benchmarks/completion.py --damage "fractured small" "fractured severe" \
-        --points 100000 --rows-json benchmarks/results/completion_rows_closed.json \
+        "fractured worn" --points 100000 \
+        --rows-json benchmarks/results/completion_rows_closed.json \
         --out benchmarks/results/completion_closed.md
     python benchmarks/completion.py --base-heights 0.05 0.1 0.2 --complete-base on \
         --out benchmarks/results/completion_base_on.md
@@ -63,6 +65,7 @@ from devtools.synthetic import (  # noqa: E402
     fracture_pot,
     make_pot,
     shatter_pot,
+    wear_breaks,
 )
 
 # name: (description, damage(pot, seed) -> broken pot)
@@ -85,6 +88,8 @@ DAMAGE = {
                         lambda pot, seed: fracture_pot(pot, 1, 0.12, rng=seed)),
     "fractured severe": ("closed, 3 fragments x 0.18 lost",
                          lambda pot, seed: fracture_pot(pot, 3, 0.18, rng=seed)),
+    "fractured worn": ("closed, 3 fragments x 0.18 lost, break edges worn round",
+                       lambda pot, seed: wear_breaks(fracture_pot(pot, 3, 0.18, rng=seed))),
 }
 BAND_ROWS = ["neck + lip sherd", "neck", "base + foot sherd", "base"]
 # Band rows with nothing left beyond the band: no surface shows where the vessel ended.
@@ -395,7 +400,8 @@ def main():
             "(`devtools.synthetic.break_pot`, fragments x radius as a fraction of the diagonal), "
             "sherds lost (`shatter_pot`) and bands lost all round (`break_band`, heights as "
             "fractions of the pot's height), all with the break left open; fractured: closed "
-            "broken pots, fragments subtracted by an exact boolean (`fracture_pot`). "
+            "broken pots, fragments subtracted by an exact boolean (`fracture_pot`; worn: "
+            "their break edges smoothed, `wear_breaks`). "
             + ("Axis and support: those `core.detect.detect_axis` finds on the broken pot "
                "(a pot with no axis found counts as not repaired). "
                if detect else "Axis: the true one; support: `core.support.symmetric_support`. ")

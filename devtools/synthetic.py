@@ -10,7 +10,8 @@ local knobs pushed out of the outer wall. Both are marked in `Pot.handle`.
 
 `cut_pot`, `break_pot` (chunks knocked out, break edges left open),
 `fracture_pot` (fragments subtracted by an exact boolean: a closed solid with
-break faces, as a real broken pot is scanned), `break_band` (a band lost all
+break faces, as a real broken pot is scanned; `wear_breaks` rounds their edges, as
+on an old sherd), `break_band` (a band lost all
 round), `shatter_pot` (sherds lost) and `random_pose` then damage and place
 the pot while keeping the ground-truth axis and handle mask consistent.
 """
@@ -989,6 +990,40 @@ def fracture_pot(pot, fragments=1, size=0.15, rng=None, min_part=0.01):
     return Pot(V=V, F=F, axis=pot.axis, handle=pot.handle[nearest] & on_intact,
                name=f"{pot.name}, fractured {fragments}x{size:g}",
                source=np.where(on_intact, pot.source[nearest], -1))
+
+
+def wear_breaks(pot, passes=10, rings=3):
+    """Round the break edges of a fractured pot, as weathering rounds a sherd's.
+
+    A fresh break (`fracture_pot`) meets the wall at a sharp crease; an old
+    sherd's is worn round. Vertices within `rings` edge rings of the break
+    faces' vertices (``source < 0``) are moved `passes` times half way to the
+    mean of their neighbours (uniform Laplacian smoothing); the rest of the
+    surface and the mesh's connectivity stay as they are.
+
+    Parameters
+    ----------
+    pot : Pot
+        A broken pot whose break vertices have ``source == -1``.
+    passes : int
+        Smoothing passes.
+    rings : int
+        How many edge rings around the break vertices are smoothed.
+
+    Returns
+    -------
+    Pot
+    """
+    A = igl.adjacency_matrix(pot.F).tocsr().astype(float)
+    near = pot.source < 0
+    for _ in range(rings):
+        near = near | (A @ near.astype(float) > 0)
+    degree = np.maximum(np.asarray(A.sum(axis=1)).ravel(), 1.0)
+    V = pot.V.copy()
+    for _ in range(passes):
+        V[near] = 0.5 * V[near] + 0.5 * (A @ V)[near] / degree[near, None]
+    return Pot(V=V, F=pot.F.copy(), axis=pot.axis, handle=pot.handle.copy(),
+               name=f"{pot.name}, breaks worn", source=pot.source.copy())
 
 
 def swell(pot, amplitude):

@@ -9,7 +9,7 @@ from scipy.spatial import ConvexHull, cKDTree
 
 from core.axis import Axis, frame_from_axis
 from core.meshio import read_mesh
-from core.meshutil import occupancy
+from core.meshutil import boundary_or_crease_edge_faces, occupancy
 from core.normal_line_fit import normal_line_axis_mesh
 from core.validate import validate_mesh
 from devtools.synthetic import (
@@ -25,6 +25,7 @@ from devtools.synthetic import (
     random_pose,
     revolved_grid,
     shatter_pot,
+    wear_breaks,
 )
 
 
@@ -391,3 +392,22 @@ def test_fracture_keeps_a_hollow_closed_inside_the_solid():
     inside = occupancy(broken.V, broken.F, points)
     assert not inside[radius < 0.7].any()
     assert inside[(radius > 0.8) & (radius < 0.95)].mean() > 0.9
+
+
+def test_worn_breaks_lose_their_creases_and_nothing_else_moves():
+    pot = make_pot("jar", rng=4, n_vertices=6000)
+    broken = fracture_pot(pot, fragments=1, size=0.15, rng=5)
+    worn = wear_breaks(broken, passes=10, rings=3)
+    assert np.array_equal(worn.F, broken.F) and np.array_equal(worn.source, broken.source)
+    moved = np.linalg.norm(worn.V - broken.V, axis=1) > 0
+    # Only vertices near the break move: within a few edge lengths of a break vertex.
+    edge = igl.avg_edge_length(broken.V, broken.F)
+    near_break = cKDTree(broken.V[broken.source < 0]).query(broken.V)[0] < 6 * edge
+    assert moved.any() and not (moved & ~near_break).any()
+    # The fresh break's creases are worn round: most of its creased faces are gone.
+    creased = [boundary_or_crease_edge_faces(p.V, p.F, 60).any(axis=1).sum()
+               for p in (broken, worn)]
+    assert creased[1] < 0.4 * creased[0]
+    assert len(igl.boundary_facets(worn.F)[0]) == 0
+    assert 0.97 * signed_volume(broken.V, broken.F) < signed_volume(worn.V, worn.F) \
+        < signed_volume(broken.V, broken.F)
