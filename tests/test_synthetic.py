@@ -4,8 +4,8 @@ from pathlib import Path
 import igl
 import numpy as np
 import pytest
-from helpers import diagonal
-from scipy.spatial import ConvexHull, cKDTree
+from helpers import diagonal, sphere_mesh
+from scipy.spatial import cKDTree
 
 from core.axis import Axis, frame_from_axis
 from core.meshio import read_mesh
@@ -359,25 +359,12 @@ def test_swell_is_smooth_radial_and_bounded():
     assert np.allclose((V - pot.axis.point) @ pot.axis.direction, height)
 
 
-def _sphere(radius, n=1500):
-    i = np.arange(n) + 0.5
-    z = 1 - 2 * i / n
-    phi = np.pi * (1 + 5**0.5) * i
-    P = np.stack([np.sqrt(1 - z**2) * np.cos(phi), np.sqrt(1 - z**2) * np.sin(phi), z], axis=1)
-    F = ConvexHull(P).simplices
-    # Outward: each face's normal along its centroid.
-    flip = np.einsum("ij,ij->i", np.cross(P[F[:, 1]] - P[F[:, 0]], P[F[:, 2]] - P[F[:, 0]]),
-                     P[F].mean(axis=1)) < 0
-    F[flip] = F[flip][:, ::-1]
-    return radius * P, F
-
-
 def test_fracture_keeps_a_hollow_closed_inside_the_solid():
     # A hollow ball: the outer sphere and, turned inward, the void's sphere. A small
     # fragment off the outside leaves the void a separate shell of negative volume,
     # which is no crumb to drop.
-    OV, OF = _sphere(1.0)
-    IV, IF = _sphere(0.75)
+    OV, OF = sphere_mesh(4)
+    IV, IF = sphere_mesh(4, radius=0.75)
     V = np.concatenate([OV, IV])
     F = np.concatenate([OF, IF[:, ::-1] + len(OV)])
     hollow = Pot(V=V, F=F, axis=Axis([0, 0, 1], [0, 0, 0]),
