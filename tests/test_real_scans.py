@@ -222,7 +222,8 @@ def test_same_seed_same_answer_on_a_teapot_quarter():
 @pytest.mark.parametrize("stem, damage", [("mug_classic_blue", "fractured"),
                                           ("pitcher_white", "chunk")])
 def test_a_profile_that_took_a_handle_root_for_wall_adds_no_skin_beside_the_wall(stem, damage):
-    """Cases of benchmarks/real_repair.py (its seeds, the axis and support detected on the
+    """Cases of benchmarks/real_repair.py as it seeded them then (by the scan's place in the
+    default subset, not yet in the whole collection; the axis and support detected on the
     broken scan) that scored below their input in revolve mode: the mug lost a fragment
     of its handle, yet the profile, which took the handle's root for wall, added a ring
     all round at 0.26-0.34 of the height, 0.01-0.02 of the diagonal off the surviving
