@@ -205,11 +205,10 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     nearest point is on the border; so is fill across a hole, which meets the
     hole's edge edge on, not in front. An input without a border (a closed
     scan of a broken pot) has its breaks as surface too, on the support
-    like the wall they cut through; its wall turns onto them at creases
-    (`BREAK_CREASE_ANGLE`), so there the creases take the border's place,
-    with `CLOSED_BREAK_REACH` times the reach: a break face lies near its
-    creases, a rounded lip has none. Pinholes do not count as a border
-    (`break_border_edges`). Off the support (a spout, a handle's root) the
+    like the wall they cut through; its wall turns onto them at creases,
+    which there take the border's place (`break_ends`): a break face lies
+    near its creases, a rounded lip has none. Pinholes do not count as a
+    border. Off the support (a spout, a handle's root) the
     surface may be intact or a break's worn edge, so a triangle in front of
     it is dropped only with its whole connected part (`parts`) when every
     triangle of that part lies in front of the input's surface away from the
@@ -226,7 +225,7 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
         The input's vertices on the symmetric support.
     border_reach : float
         Distance from the open border within which the input's surface is a break
-        (from a crease, on a closed input: `CLOSED_BREAK_REACH` times it).
+        (from a crease, on a closed input: `CLOSED_BREAK_REACH` times it, `break_ends`).
     min_cos : float
         Cosine of the widest angle between the offset and the normal.
     parts : (k,) int, optional
@@ -237,15 +236,7 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     -------
     (k,) bool
     """
-    ends = break_border_edges(original_V, original_F, border_reach)
-    if len(ends) == 0:
-        # Closed: the breaks end the wall at creases, and their faces lie near them
-        # (a pinhole's edges are no crease).
-        F = np.asarray(original_F, dtype=np.int64)
-        creased = (boundary_or_crease_edge_faces(original_V, F, BREAK_CREASE_ANGLE)
-                   & ~boundary_edge_faces(F, len(original_V)))
-        ends = F[:, [[1, 2], [2, 0], [0, 1]]][creased]
-        border_reach = CLOSED_BREAK_REACH * border_reach
+    ends, border_reach = break_ends(original_V, original_F, border_reach)
     if len(ends) == 0:
         return np.zeros(len(centroids), dtype=bool)
     # The pseudonormal (angle-weighted at a vertex, the mean at an edge): a point over a
@@ -271,6 +262,29 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     return beyond
 
 
+def _edges(F, flags):
+    """The edges (k, 2) int flagged in `flags` (m, 3): entry j is the edge opposite corner j."""
+    return F[:, [[1, 2], [2, 0], [0, 1]]][flags]
+
+
+def break_ends(V, F, reach):
+    """Where the input's wall ends at a break: edges (k, 2) int, and the reach about them.
+
+    An open input shows its breaks by its border (`break_border_edges`),
+    within `reach` of it. A closed one (pinholes aside) shows them as
+    surface, onto which its wall turns at creases (`BREAK_CREASE_ANGLE`; a
+    pinhole's edges are no crease): every point of a break face lies within
+    `CLOSED_BREAK_REACH` times `reach` of them.
+    """
+    ends = break_border_edges(V, F, reach)
+    if len(ends):
+        return ends, reach
+    F = np.asarray(F, dtype=np.int64)
+    creased = (boundary_or_crease_edge_faces(V, F, BREAK_CREASE_ANGLE)
+               & ~boundary_edge_faces(F, len(V)))
+    return _edges(F, creased), CLOSED_BREAK_REACH * reach
+
+
 def break_border_edges(V, F, reach):
     """The open border edges of (V, F) on loops long enough to be a break, (k, 2) int.
 
@@ -279,7 +293,7 @@ def break_border_edges(V, F, reach):
     lost no wall: it leaves the input as closed as it was.
     """
     F = np.asarray(F, dtype=np.int64)
-    ends = F[:, [[1, 2], [2, 0], [0, 1]]][boundary_edge_faces(F, len(V))]
+    ends = _edges(F, boundary_edge_faces(F, len(V)))
     if len(ends) == 0:
         return ends.reshape(0, 2)
     graph = coo_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(len(V),) * 2)
