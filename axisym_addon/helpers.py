@@ -54,7 +54,7 @@ DESCRIPTOR_NAMES = ("curvature", "iks", "hks", "wks")
 # core.repair.mode_defaults(mode) for the options the panel shows (same test).
 REPAIR_DEFAULTS = {
     "rotate": {"max_copies": 12, "max_distance": 0.01, "blend": True},
-    "revolve": {"complete_base": False},
+    "revolve": {"complete_base": False, "fit_to_surface": True},
 }
 
 # Heat map control points in sRGB, from no support (deep blue) through the
@@ -196,9 +196,9 @@ def detect_parameters(settings, is_set=None):
 # Repair options shown in the redo panel per mode; the operator properties carry
 # core's names (a segments value of 0 means core's automatic choice).
 REPAIR_OPTIONS = {
-    "auto": ("max_copies", "blend", "segments", "complete_base"),
+    "auto": ("max_copies", "blend", "segments", "complete_base", "fit_to_surface"),
     "rotate": ("max_copies", "max_distance", "blend"),
-    "revolve": ("segments", "complete_base"),
+    "revolve": ("segments", "complete_base", "fit_to_surface"),
 }
 
 

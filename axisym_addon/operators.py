@@ -589,6 +589,11 @@ class AXISYM_OT_repair(NeedsSupport, PanelSeed, WorkerOperator, bpy.types.Operat
         name="Complete the base", default=helpers.REPAIR_DEFAULTS["revolve"]["complete_base"],
         description="Infer a base lost all round: the lowest wall continued down its curve "
                     "and closed by a floor (its height is a guess)")
+    fit_to_surface: BoolProperty(
+        name="Fit to the surface",
+        default=helpers.REPAIR_DEFAULTS["revolve"]["fit_to_surface"],
+        description="Move the profile's fill to meet the surface beside the break, where the "
+                    "pot is not quite round; off keeps the idealised profile")
 
     def _gather(self, context):
         found = support_task(self, context, self.support_threshold, "repair")
@@ -598,7 +603,7 @@ class AXISYM_OT_repair(NeedsSupport, PanelSeed, WorkerOperator, bpy.types.Operat
         chosen = from_panel(self, context, ("mode", "make_repaired", "make_piece", "seed"))
         values = {**chosen, **{name: getattr(self, name) for name in
                                ("max_copies", "max_distance", "blend", "segments",
-                                "complete_base")}}
+                                "complete_base", "fit_to_surface")}}
         params["repair"] = helpers.repair_parameters(values)
         uid, name, n_vertices = scan_identity(obj)
         start = time.perf_counter()

@@ -34,8 +34,10 @@ Run from the repository root::
         --out benchmarks/results/completion_base_on.md
 
 `--base-heights` runs "base H" rows (a band from below the base up to H of the
-height lost, nothing below); `--complete-base on/off` sets ``complete_base``
-for auto and revolve.
+height lost, nothing below); `--complete-base on/off` and `--fit-to-surface
+on/off` set those options of auto and revolve; `--imperfection A` makes the pots
+hand-made (an oval section and a wobble of A times the radius, as
+`devtools.synthetic.make_pot` makes them).
 """
 
 from __future__ import annotations
@@ -94,7 +96,7 @@ DAMAGE = {
 BAND_ROWS = ["neck + lip sherd", "neck", "base + foot sherd", "base"]
 # Band rows with nothing left beyond the band: no surface shows where the vessel ended.
 NOTHING_LEFT_ROWS = ["neck", "base"]
-# Modes whose settings have `complete_base` (rotate has no profile).
+# Modes whose settings have `complete_base` and `fit_to_surface` (rotate has no profile).
 PROFILE_MODES = ("auto", "revolve")
 
 
@@ -139,10 +141,10 @@ def detected_axis(pot, seed):
     return result.axis, result.support_mask
 
 
-def run_case(pot, level, seed, n_points, detect=True, complete_base=None):
+def run_case(pot, level, seed, n_points, detect=True, profile_options=None):
     broken = DAMAGE[level][1](pot, seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
-    return score_repairs(reference, broken, seed, detect, complete_base)
+    return score_repairs(reference, broken, seed, detect, profile_options)
 
 
 def _failure(err):
@@ -153,7 +155,7 @@ def _failure(err):
             f"({Path(where.filename).name}:{where.lineno})")
 
 
-def score_repairs(reference, broken, seed, detect=True, complete_base=None):
+def score_repairs(reference, broken, seed, detect=True, profile_options=None):
     """Repair `broken` in every mode and score each against the intact `reference` (eq. 6).
 
     Parameters
@@ -168,8 +170,9 @@ def score_repairs(reference, broken, seed, detect=True, complete_base=None):
     detect : bool
         Repair about the axis and support `detect_axis` finds on `broken`
         (True), or about the true axis and its symmetric support.
-    complete_base : bool or None
-        ``complete_base`` for the modes with a profile; None keeps their default.
+    profile_options : dict, optional
+        Options of the modes with a profile (``complete_base``,
+        ``fit_to_surface``); the others keep their defaults.
 
     Returns
     -------
@@ -203,8 +206,7 @@ def score_repairs(reference, broken, seed, detect=True, complete_base=None):
     except Exception as err:
         repairer, refused = None, _failure(err)
     for mode in MODES:
-        options = ({"complete_base": complete_base}
-                   if complete_base is not None and mode in PROFILE_MODES else {})
+        options = dict(profile_options or {}) if mode in PROFILE_MODES else {}
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             if repairer is None:
@@ -316,6 +318,10 @@ def main():
                              "up to H of the height lost, nothing below")
     parser.add_argument("--complete-base", choices=("default", "on", "off"), default="default",
                         help="complete_base for auto and revolve (default: their defaults)")
+    parser.add_argument("--fit-to-surface", choices=("default", "on", "off"), default="default",
+                        help="fit_to_surface for auto and revolve (default: their defaults)")
+    parser.add_argument("--imperfection", type=float, default=0.0,
+                        help="hand-made pots: oval and wobble of this fraction of the radius")
     parser.add_argument("--kinds", nargs="*", choices=KINDS, default=list(KINDS))
     parser.add_argument("--handles", type=int, nargs="*", default=[0, 1],
                         help="handle groups to run (default: 0 and 1)")
@@ -335,7 +341,10 @@ def main():
     unknown = sorted(set(args.damage) - set(DAMAGE))
     if unknown:
         parser.error(f"unknown damage row(s): {', '.join(unknown)}")
-    complete_base = {"default": None, "on": True, "off": False}[args.complete_base]
+    switch = {"default": None, "on": True, "off": False}
+    profile_options = {name: switch[value] for name, value in
+                       (("complete_base", args.complete_base),
+                        ("fit_to_surface", args.fit_to_surface)) if switch[value] is not None}
     detect = args.axis == "detected"
     if args.out is None:
         name = "completion.md" if detect else "completion_true_axis.md"
@@ -361,10 +370,10 @@ def main():
             for kind in args.kinds:
                 for seed in range(args.seeds):
                     pot = make_pot(kind, rng=100 * handles + seed, n_vertices=args.vertices,
-                                   handles=handles)
+                                   handles=handles, imperfection=args.imperfection)
                     for level in args.damage:
                         row = run_case(pot, level, seed + 1, args.points, detect,
-                                       complete_base)
+                                       profile_options)
                         row.update(kind=kind, handles=handles, level=level)
                         results[(level, handles)].append(row)
                         print(f"{kind:6s} handles={handles} {level:18s} "

@@ -90,7 +90,7 @@ def rim_is_up(scan):
     return not (bottom > top and top < 0.1 * np.ptp(r))
 
 
-def run(records, damages, seed, n_points, progress=print):
+def run(records, damages, seed, n_points, progress=print, profile_options=None):
     """Every (scan, damage) case; returns one row (a dict) per case and the skipped cases."""
     rows, skipped = [], []
     # Seeds from a scan's place in the whole collection: the same case whichever scans run.
@@ -119,7 +119,7 @@ def run(records, damages, seed, n_points, progress=print):
             if reference is None:
                 reference = CompletionReference(scan.V, scan.F, n_points=n_points, rng=seed)
             start = time.process_time()
-            row = score_repairs(reference, broken, case_seed)
+            row = score_repairs(reference, broken, case_seed, profile_options=profile_options)
             row.update(scan=record["file"], kind=record["kind"], damage=damage,
                        scan_closed=closed, cpu_seconds=time.process_time() - start)
             rows.append(row)
@@ -216,6 +216,8 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--points", type=int, default=200_000,
                         help="stratified points for the completion measure")
+    parser.add_argument("--fit-to-surface", choices=("default", "on", "off"), default="default",
+                        help="fit_to_surface for auto and revolve (default: their defaults)")
     parser.add_argument("--rows-json", type=Path, default=None,
                         help="also save the per-case rows here")
     parser.add_argument("--from-json", type=Path, nargs="*", default=None,
@@ -238,7 +240,9 @@ def main(argv=None):
         rows = [row for doc in saved for row in doc["rows"]]
         skipped = [tuple(s) for doc in saved for s in doc["skipped"]]
     else:
-        rows, skipped = run(records, args.damage, args.seed, args.points)
+        fit = {"default": None, "on": True, "off": False}[args.fit_to_surface]
+        rows, skipped = run(records, args.damage, args.seed, args.points,
+                            profile_options=None if fit is None else {"fit_to_surface": fit})
         if args.rows_json is not None:
             args.rows_json.write_text(json.dumps({"rows": rows, "skipped": skipped}, indent=1))
     wall = time.perf_counter() - start

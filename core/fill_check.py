@@ -250,11 +250,7 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     length = np.maximum(np.linalg.norm(normals, axis=1), 1e-300)
     in_front = np.einsum("ij,ij->i", offset, normals) / length > min_cos * distance
     intact = np.asarray(support, dtype=bool)[original_F[face]].all(axis=1)
-    # Border edges sampled at a tenth of the reach: a point within the reach of the
-    # border is within about 1.05 times it of a sample.
-    samples = _edge_samples(original_V[ends[:, 0]], original_V[ends[:, 1]], 0.1 * border_reach)
-    near, _ = cKDTree(samples).query(closest, distance_upper_bound=1.05 * border_reach)
-    away = in_front & ~np.isfinite(near) & (distance > 0)
+    away = in_front & ~_near_edges(closest, original_V, ends, border_reach) & (distance > 0)
     beyond = away & intact
     if parts is not None and len(parts):
         whole = np.bincount(parts, weights=away) == np.bincount(parts)
@@ -283,6 +279,28 @@ def break_ends(V, F, reach):
     creased = (boundary_or_crease_edge_faces(V, F, BREAK_CREASE_ANGLE)
                & ~boundary_edge_faces(F, len(V)))
     return _edges(F, creased), CLOSED_BREAK_REACH * reach
+
+
+def near_break(points, V, F, reach):
+    """Which points (k, 3) lie where the input's wall ends at a break (`break_ends`): (k,) bool.
+
+    Within `reach` of the input's open border, or on a closed input within
+    `CLOSED_BREAK_REACH` times it of a crease; none where the input shows no
+    break.
+    """
+    ends, reach = break_ends(V, F, reach)
+    return _near_edges(points, V, ends, reach)
+
+
+def _near_edges(points, V, edges, reach):
+    """Which points (k, 3) lie within about `reach` of the edges (e, 2) of V: (k,) bool."""
+    if len(edges) == 0:
+        return np.zeros(len(points), dtype=bool)
+    # Edges sampled at a tenth of the reach: a point within the reach of an edge is
+    # within about 1.05 times it of a sample.
+    samples = _edge_samples(V[edges[:, 0]], V[edges[:, 1]], 0.1 * reach)
+    distance, _ = cKDTree(samples).query(points, distance_upper_bound=1.05 * reach)
+    return np.isfinite(distance)
 
 
 def break_border_edges(V, F, reach):

@@ -29,6 +29,7 @@ from .progress import report, sub_progress
 from .repair_revolve import revolve_profile
 from .repair_rotate import repair_rotate
 from .repair_settings import AutoSettings, resolve_settings
+from .seam_fit import fit_fill_to_input
 from .validate import validated_mesh
 
 
@@ -152,6 +153,10 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         centroids = SV[SF].mean(axis=1)
         sqr, _, _ = igl.point_mesh_squared_distance(centroids, covered_V, covered_F)
         uncovered = sqr > (settings.fill_tolerance * diag) ** 2
+        if settings.fit_to_surface:
+            SV, _, _ = fit_fill_to_input(SV, SF, uncovered, covered_V, covered_F,
+                                         settings.fill_tolerance * diag, profile.wall_thickness,
+                                         breaks=(OV, OF))
         PV, PF, _ = submesh(SV, SF, uncovered)
         keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
                                   covered=settings.fill_tolerance * diag, support=on_clean)

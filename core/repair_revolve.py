@@ -2,7 +2,9 @@
 
 Unlike rotating copies of the surviving surface (the paper's repair), this
 completes what no angle of the input shows, such as a base or rim missing
-all round, as far as the profile evidence reaches (see `core.profile`).
+all round, as far as the profile evidence reaches (see `core.profile`). The
+fill is then fitted to the surface beside it (`core.seam_fit`), where the
+vessel is not quite round.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from .meshutil import signed_volume, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report
 from .repair_settings import RevolveSettings, resolve_settings
+from .seam_fit import fit_fill_to_input
 from .validate import mesh_scale, validated_mesh
 
 MIN_SEGMENTS = 24
@@ -35,7 +38,8 @@ class RevolveRepair:
     solid_F : (q, 3) int
         Its triangles: a closed, edge-manifold, outward-oriented surface.
     fill_V : (s, 3) float
-        Vertices of the fill: the part of the solid not covered by the input.
+        Vertices of the fill: the part of the solid not covered by the input,
+        fitted to the surface beside it unless ``fit_to_surface=False``.
     fill_F : (t, 3) int
         Its triangles (an open surface patch, possibly several).
     repaired_V : (p + n, 3) float
@@ -197,7 +201,7 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
         (V, F) came out of `core.validate.validate_mesh`: it is not validated again.
     **options
         Fields of `RevolveSettings` (``segments``, ``fill_tolerance``,
-        ``complete_base``) replacing those of `settings`.
+        ``complete_base``, ``fit_to_surface``) replacing those of `settings`.
 
     Returns
     -------
@@ -223,11 +227,20 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
     report(progress, 0.7, "finding the fill")
     diag, _ = mesh_scale(clean.V)
     far = uncovered_faces(solid_V, solid_F, clean.V, clean.F, settings.fill_tolerance * diag)
-    fill_V, fill_F, _ = submesh(solid_V, solid_F, far)
+    measured = 0
+    fitted_V = solid_V
+    if settings.fit_to_surface:
+        fitted_V, measured, shift = fit_fill_to_input(solid_V, solid_F, far, clean.V, clean.F,
+                                                      settings.fill_tolerance * diag,
+                                                      profile.wall_thickness)
+    fill_V, fill_F, _ = submesh(fitted_V, solid_F, far)
     timings["fill"] = time.perf_counter() - t0
     report(progress, 1.0, "done")
     notes = list(profile.notes)
     notes.append(f"{int(far.sum())} of {len(solid_F)} solid faces are new (fill)")
+    if measured:
+        notes.append(f"fill fitted to the surface beside it ({measured} vertices measured; "
+                     f"median shift {shift / diag:.2%} of the diagonal)")
     return RevolveRepair(
         solid_V=solid_V,
         solid_F=solid_F,

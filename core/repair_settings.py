@@ -103,12 +103,17 @@ class RevolveSettings:
     complete_base : bool
         Infer a base lost all round by continuing the lowest wall down its
         own curve (see `core.profile.extract_profile`).
+    fit_to_surface : bool
+        Move the fill along its normals to meet the surface beside it, where
+        the vessel is not quite round (`core.seam_fit`); False keeps the
+        idealised profile's surface.
     """
 
     mode: ClassVar[str] = "revolve"
     segments: int | None = None
     fill_tolerance: float = 0.01
     complete_base: bool = False
+    fit_to_surface: bool = True
 
     def __post_init__(self):
         _check_non_negative(self, ("fill_tolerance",))
@@ -142,6 +147,9 @@ class AutoSettings:
     fill_tolerance : float
         Profile triangles farther than this fraction of the diagonal from
         the original and the copies form the profile's fill.
+    fit_to_surface : bool
+        Move the profile's fill along its normals to meet the surface and
+        the copies beside it (see `RevolveSettings`).
     """
 
     mode: ClassVar[str] = "auto"
@@ -153,6 +161,7 @@ class AutoSettings:
     complete_base: bool = False
     segments: int | None = None
     fill_tolerance: float = 0.01
+    fit_to_surface: bool = True
 
     def __post_init__(self):
         if int(self.max_copies) < 0:

@@ -164,15 +164,17 @@ def test_detect_parameters_reads_attributes_of_an_operator():
 
 def test_repair_parameters_pass_the_chosen_modes_options_only():
     settings = {"mode": "ROTATE", "make_piece": True, "seed": 4, "max_copies": 5,
-                "max_distance": 0.02, "blend": False, "segments": 96, "complete_base": True}
+                "max_distance": 0.02, "blend": False, "segments": 96, "complete_base": True,
+                "fit_to_surface": False}
     common = {"want_piece": True, "rng": 4, "stitch": "auto"}
     assert helpers.repair_parameters(settings) == {
         "mode": "rotate", **common, "max_copies": 5, "max_distance": 0.02, "blend": False}
     revolve = helpers.repair_parameters({**settings, "mode": "REVOLVE"})
-    assert revolve == {"mode": "revolve", **common, "segments": 96, "complete_base": True}
+    assert revolve == {"mode": "revolve", **common, "segments": 96, "complete_base": True,
+                       "fit_to_surface": False}
     auto = helpers.repair_parameters({**settings, "mode": "AUTO"})
     assert auto == {"mode": "auto", **common, "max_copies": 5, "blend": False, "segments": 96,
-                    "complete_base": True}
+                    "complete_base": True, "fit_to_surface": False}
     # 0 segments: core chooses from the mesh's edge length.
     for mode in ("REVOLVE", "AUTO"):
         assert helpers.repair_parameters({**settings, "mode": mode, "segments": 0})[

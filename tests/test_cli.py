@@ -7,6 +7,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from core.axis import Axis
 from core.meshio import read_mesh, write_mesh
@@ -126,16 +127,20 @@ def test_repair_from_detect_json_and_support(broken_file, tmp_path):
                "--quiet")
     assert proc.returncode == 0, proc.stderr
     # The output is the original followed by the checked fill cut from the revolved solid
-    # (around the detected axis): rings of equal radius.
+    # (around the detected axis): in the half-plane of (height, radius) it lies on the
+    # section the pot, a surface of revolution, shows at every angle.
     V, _ = read_mesh(out)
     axis = Axis.from_dict(json.loads(axis_json.read_text())["axis"])
     assert axis.angle_to(pot.axis) < 2
     fill = V[len(pot.V):]
     assert len(fill) > 500
-    height = (fill - axis.point) @ axis.direction
-    radius = axis.distance_to_points(fill)
-    ring = np.abs(height - np.median(height)) < 1e-5 * np.ptp(height)  # PLY stores floats
-    assert ring.sum() >= 24 and np.ptp(radius[ring]) < 1e-4 * np.ptp(height)
+
+    def half_plane(X):
+        return np.column_stack([(X - axis.point) @ axis.direction, axis.distance_to_points(X)])
+
+    off_section, _ = cKDTree(half_plane(pot.V)).query(half_plane(fill))
+    height = np.ptp((pot.V - axis.point) @ axis.direction)
+    assert np.quantile(off_section, 0.95) < 0.01 * height, np.quantile(off_section, 0.95) / height
 
 
 def test_repair_without_an_axis_exits_0_and_writes_nothing(broken_file, tmp_path):

@@ -99,3 +99,21 @@ def test_repair_is_placed_back_in_the_input_coordinates():
     )
     # Nothing is missing, so there is (almost) nothing to fill.
     assert len(result.fill_F) < 0.01 * len(result.solid_F)
+
+
+def test_the_fill_of_an_out_of_round_vase_is_fitted_to_its_surface():
+    # The vase is 3 % wider across the hole than a quarter turn away: the revolved
+    # profile (the mean over every angle) stands inside its wall there.
+    V, F, axis, _ = vase_mesh(rng=7)
+    V = V * np.array([1.03, 1.0, 0.97])
+    BV, BF = remove_ball(V, F, np.array([0.43, 0.55, 0.0]), 0.15)
+    support = np.ones(len(BV), dtype=bool)
+    off_by = {}
+    for fit in (False, True):
+        result = repair_revolve(BV, BF, axis, support, rng=0, fit_to_surface=fit)
+        distance = np.sqrt(igl.point_mesh_squared_distance(result.fill_V, V, F)[0])
+        off_by[fit] = np.median(distance)
+        assert any(n.startswith("fill fitted to the surface") for n in result.notes) == fit
+    diag = np.linalg.norm(np.ptp(V, axis=0))
+    assert off_by[False] > 0.005 * diag
+    assert off_by[True] < 0.4 * off_by[False]

@@ -1,0 +1,136 @@
+"""The profile's fill fitted to the surface beside the break (`fit_to_surface`), on and off.
+
+Auto and revolve mode move the fill they cut from the revolved profile to
+meet the scan's surface beside the break (`core.seam_fit`). This script puts
+side by side the rows of `benchmarks/completion.py` and
+`benchmarks/real_repair.py` run with ``--fit-to-surface on`` and ``off`` on
+the same cases (same seeds, the same code otherwise), and prints per damage
+row E (the paper's eq. 6), the median share won back, how many cases the fit
+raised or lowered by more than 0.001 and how many scored below their input,
+for auto and revolve mode (rotate has no profile).
+
+Run from the repository root::
+
+    python benchmarks/completion.py --fit-to-surface on --rows-json on.json ...
+    python benchmarks/completion.py --fit-to-surface off --rows-json off.json ...
+    python benchmarks/seam_fit.py --on on.json --off off.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import command, machine, markdown_table, write_result  # noqa: E402
+from benchmarks.completion import median, won_back  # noqa: E402
+
+MODES = ("auto", "revolve")
+# A change smaller than this is noise of the measure (E from 100000-400000 points).
+MOVED = 0.001
+
+
+def load_rows(paths):
+    """Rows by (source, damage, case) from completion.py (a list) or real_repair.py files."""
+    rows = {}
+    for path in paths:
+        data = json.loads(Path(path).read_text())
+        if isinstance(data, dict):
+            for r in data["rows"]:
+                rows[("real scans", r["damage"], r["scan"])] = r
+        else:
+            for r in data:
+                source = "generated, closed" if r["level"].startswith("fractured") else \
+                    "generated, open"
+                rows[(source, r["level"], f"{r['kind']} handles={r['handles']}")] = r
+    return rows
+
+
+def table(on, off):
+    """The Markdown lines: one row per (source, damage) present in both sets."""
+    shared = sorted(set(on) & set(off))
+    groups = {}
+    for key in shared:
+        groups.setdefault(key[:2], []).append(key)
+    header = ["source", "damage", "cases", "E input"]
+    for m in MODES:
+        header += [f"E {m} off / on", f"won back {m} off / on",
+                   f"{m}: raised / lowered by > {MOVED}", f"{m} below input off / on",
+                   f"CPU s {m} off / on"]
+    lines = []
+    for (source, damage), keys in groups.items():
+        a, b = [off[k] for k in keys], [on[k] for k in keys]
+        cells = [source, damage, str(len(keys)), f"{median([r['e_input'] for r in a]):.3f}"]
+        for m in MODES:
+            e_off = [r[f"e_{m}"] for r in a]
+            e_on = [r[f"e_{m}"] for r in b]
+            w_off = [won_back(r[f"e_{m}"], r["e_input"]) for r in a]
+            w_on = [won_back(r[f"e_{m}"], r["e_input"]) for r in b]
+            up = sum(y - x > MOVED for x, y in zip(e_off, e_on, strict=True))
+            down = sum(x - y > MOVED for x, y in zip(e_off, e_on, strict=True))
+            below_off = sum(r[f"e_{m}"] < r["e_input"] for r in a)
+            below_on = sum(r[f"e_{m}"] < r["e_input"] for r in b)
+            cpu_off = median([r.get(f"cpu_{m}", float("nan")) for r in a])
+            cpu_on = median([r.get(f"cpu_{m}", float("nan")) for r in b])
+            cells += [f"{median(e_off):.3f} / {median(e_on):.3f}",
+                      f"{median(w_off):.2f} / {median(w_on):.2f}", f"{up} / {down}",
+                      f"{below_off} / {below_on}", f"{cpu_off:.1f} / {cpu_on:.1f}"]
+        lines.append(cells)
+    return markdown_table(header, lines), shared
+
+
+def moved_cases(on, off, shared):
+    """One line per case and mode that the fit moved by more than 0.005, largest first."""
+    moved = []
+    for key in shared:
+        for m in MODES:
+            d = on[key][f"e_{m}"] - off[key][f"e_{m}"]
+            if abs(d) > 0.005:
+                below = " (below its input)" if on[key][f"e_{m}"] < on[key]["e_input"] else ""
+                moved.append((abs(d), f"- {key[0]}, {key[1]}, {key[2]}, {m}: "
+                                      f"{off[key][f'e_{m}']:.4f} -> {on[key][f'e_{m}']:.4f}"
+                                      f"{below}"))
+    return [line for _, line in sorted(moved, reverse=True)]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--on", type=Path, nargs="+", required=True,
+                        help="rows made with --fit-to-surface on")
+    parser.add_argument("--off", type=Path, nargs="+", required=True,
+                        help="rows made with --fit-to-surface off")
+    parser.add_argument("--out", type=Path,
+                        default=ROOT / "benchmarks" / "results" / "seam_fit.md")
+    args = parser.parse_args(argv)
+    on, off = load_rows(args.on), load_rows(args.off)
+    lines, shared = table(on, off)
+    summed = {m: sum(on[k][f"e_{m}"] - off[k][f"e_{m}"] for k in shared) for m in MODES}
+    text = "\n".join([
+        "# The profile's fill fitted to the surface beside the break: on and off",
+        "",
+        f"Machine: {machine()}. Command: `{command('seam_fit.py', argv)}`.",
+        "",
+        "E from the rows' own points (completion.py: 400000 for open pots, 100000 for "
+        "closed; real_repair.py: 200000). Medians per row; won back = (E_repair - E_input) "
+        "/ (1 - E_input); CPU seconds of the repairing process per repair (median).",
+        "",
+        *lines,
+        "",
+        f"Summed over the {len(shared)} cases, the fit moved E by "
+        + ", ".join(f"{summed[m]:+.3f} ({m})" for m in MODES) + ".",
+        "",
+        "Cases moved by more than 0.005:",
+        "",
+        *(moved_cases(on, off, shared) or ["none"]),
+        "",
+    ])
+    print(text)
+    write_result(args.out, text)
+
+
+if __name__ == "__main__":
+    main()
