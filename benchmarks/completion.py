@@ -98,6 +98,8 @@ BAND_ROWS = ["neck + lip sherd", "neck", "base + foot sherd", "base"]
 NOTHING_LEFT_ROWS = ["neck", "base"]
 # Modes whose settings have `complete_base` and `fit_to_surface` (rotate has no profile).
 PROFILE_MODES = ("auto", "revolve")
+# The command-line choices of those options: "default" leaves the mode's default.
+SWITCH = {"default": None, "on": True, "off": False}
 
 
 def add_base_rows(heights):
@@ -316,9 +318,9 @@ def main():
     parser.add_argument("--base-heights", type=float, nargs="*", default=[],
                         help="run a 'base H' row per height H: a band from below the base "
                              "up to H of the height lost, nothing below")
-    parser.add_argument("--complete-base", choices=("default", "on", "off"), default="default",
+    parser.add_argument("--complete-base", choices=list(SWITCH), default="default",
                         help="complete_base for auto and revolve (default: their defaults)")
-    parser.add_argument("--fit-to-surface", choices=("default", "on", "off"), default="default",
+    parser.add_argument("--fit-to-surface", choices=list(SWITCH), default="default",
                         help="fit_to_surface for auto and revolve (default: their defaults)")
     parser.add_argument("--imperfection", type=float, default=0.0,
                         help="hand-made pots: oval and wobble of this fraction of the radius")
@@ -341,10 +343,9 @@ def main():
     unknown = sorted(set(args.damage) - set(DAMAGE))
     if unknown:
         parser.error(f"unknown damage row(s): {', '.join(unknown)}")
-    switch = {"default": None, "on": True, "off": False}
-    profile_options = {name: switch[value] for name, value in
+    profile_options = {name: SWITCH[value] for name, value in
                        (("complete_base", args.complete_base),
-                        ("fit_to_surface", args.fit_to_surface)) if switch[value] is not None}
+                        ("fit_to_surface", args.fit_to_surface)) if SWITCH[value] is not None}
     detect = args.axis == "detected"
     if args.out is None:
         name = "completion.md" if detect else "completion_true_axis.md"

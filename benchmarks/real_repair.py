@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import command, machine, markdown_table, write_result  # noqa: E402
-from benchmarks.completion import cell, median, score_repairs, won_back  # noqa: E402
+from benchmarks.completion import SWITCH, cell, median, score_repairs, won_back  # noqa: E402
 from benchmarks.real_scans import DATA, load_index, load_scan  # noqa: E402
 from core.completion import CompletionReference  # noqa: E402
 from core.repair import MODES  # noqa: E402
@@ -216,7 +216,7 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--points", type=int, default=200_000,
                         help="stratified points for the completion measure")
-    parser.add_argument("--fit-to-surface", choices=("default", "on", "off"), default="default",
+    parser.add_argument("--fit-to-surface", choices=list(SWITCH), default="default",
                         help="fit_to_surface for auto and revolve (default: their defaults)")
     parser.add_argument("--rows-json", type=Path, default=None,
                         help="also save the per-case rows here")
@@ -240,7 +240,7 @@ def main(argv=None):
         rows = [row for doc in saved for row in doc["rows"]]
         skipped = [tuple(s) for doc in saved for s in doc["skipped"]]
     else:
-        fit = {"default": None, "on": True, "off": False}[args.fit_to_surface]
+        fit = SWITCH[args.fit_to_surface]
         rows, skipped = run(records, args.damage, args.seed, args.points,
                             profile_options=None if fit is None else {"fit_to_surface": fit})
         if args.rows_json is not None:

@@ -227,8 +227,7 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
     report(progress, 0.7, "finding the fill")
     diag, _ = mesh_scale(clean.V)
     far = uncovered_faces(solid_V, solid_F, clean.V, clean.F, settings.fill_tolerance * diag)
-    measured = 0
-    fitted_V = solid_V
+    fitted_V, measured, shift = solid_V, 0, 0.0
     if settings.fit_to_surface:
         fitted_V, measured, shift = fit_fill_to_input(solid_V, solid_F, far, clean.V, clean.F,
                                                       settings.fill_tolerance * diag,

@@ -8,12 +8,12 @@ solid's vertices around the fill (where the input covers the solid) measure
 how far the input's surface lies along their normal, where it lies straight
 across, faces the same way and is away from the break (so that a break
 face, a break's worn edge, the input's own border beside the vertex or the
-far side of the wall does not count). Those
-displacements (each along its own normal) are carried across the fill
-harmonically, as vectors (the smoothest field with those values around it),
-so that a floor's offset carried round a corner slides the wall along itself
-instead of thickening it (a radial offset carried up a band lost all round
-fades slowly, over about the radius).
+far side of the wall does not count). Those displacements (each along its
+own normal) are carried across the fill harmonically, as vectors (the
+smoothest field with those values around it), so that a floor's offset
+carried round a corner slides the wall along itself instead of thickening it
+(a radial offset carried up a band lost all round fades slowly, over about
+the radius).
 """
 
 from __future__ import annotations
@@ -73,8 +73,8 @@ def surface_offsets(P, normals, original_V, original_F, reach, min_cos=SEAM_MIN_
         return np.zeros(0, dtype=bool), offset, np.zeros((0, 3))
     original_F = np.asarray(original_F, dtype=np.int64)
     sqr, face, C = igl.point_mesh_squared_distance(P, original_V, original_F)
-    A, B, D = (original_V[original_F[face, k]] for k in range(3))
-    facing = np.einsum("ij,ij->i", normals, _unit(np.cross(B - A, D - A))) > min_cos
+    face_normals = igl.per_face_normals(original_V, original_F, np.array([0.0, 0.0, 1.0]))
+    facing = np.einsum("ij,ij->i", normals, face_normals[face]) > min_cos
     along = np.einsum("ij,ij->i", C - P, normals)
     across = along**2 >= along_cos**2 * sqr
     measured = facing & across & (sqr <= reach**2)
