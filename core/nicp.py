@@ -27,7 +27,11 @@ paper) get weight zero, so geometry that has no counterpart on the target
 keeps its shape instead of collapsing onto it; so do correspondences on the
 target's boundary (with ``crease_angle``, also on its sharp creases, where a
 closed surface ends as sharply as at a boundary) and those whose normals
-disagree. A vertex's last distance
+disagree. With ``outlier_factor``, so do those farther than that many times
+the median distance of the first matches (the usual ICP outlier rule, its
+limit set where the source starts): where the source already lies on the
+target, a surface that has worn away from it (a break's edge rounded off)
+pulls nothing. A vertex's last distance
 minus the steps it has taken since bounds its distance from below: it is
 looked up again only once that bound is within ``max_distance``, which leaves
 out most of a copy that is far from the surface (the weights are the same).
@@ -102,8 +106,10 @@ def target_surface_ends(V, F, crease_angle=None):
 
 
 def _check_options(*, gamma, stiffness_length, max_distance, tol, max_normal_angle, crease_angle,
-                   max_inner, solver):
+                   outlier_factor, max_inner, solver):
     """Raise ValueError, naming the option, for a setting `NonRigidICP` cannot use."""
+    if outlier_factor is not None and not (np.isfinite(outlier_factor) and outlier_factor > 0):
+        raise ValueError(f"outlier_factor must be a positive number or None; got {outlier_factor}")
     for name, value in [("gamma", gamma), ("stiffness_length", stiffness_length),
                         ("max_distance", max_distance), ("tol", tol)]:
         if not np.isfinite(value) or value <= 0:
@@ -291,6 +297,11 @@ class NonRigidICP:
         The target's edges that end its surface, as `target_boundary` would
         find them with these options, when the caller already has them (a
         target grown by disjoint parts: its ends are theirs side by side).
+    outlier_factor : float or None
+        Also give weight zero to correspondences farther than this many times
+        the median distance of those that pass the tests above at the first
+        iteration of `run` (but never to those within a tenth of the source's
+        mean edge length); None: no such test, as in the paper.
     landmarks : tuple (k,) int and (k, 3) float, optional
         Source vertex indices and the target positions they must reach.
     landmark_weight : float
@@ -327,6 +338,7 @@ class NonRigidICP:
         exclude_boundary=True,
         crease_angle=None,
         target_ends=None,
+        outlier_factor=None,
         landmarks=None,
         landmark_weight=1.0,
         tol=1e-3,
@@ -340,7 +352,8 @@ class NonRigidICP:
         target = validated_mesh(target_V, target_F, validated)
         _check_options(gamma=gamma, stiffness_length=stiffness_length,
                        max_distance=max_distance, tol=tol, max_normal_angle=max_normal_angle,
-                       crease_angle=crease_angle, max_inner=max_inner, solver=solver)
+                       crease_angle=crease_angle, outlier_factor=outlier_factor,
+                       max_inner=max_inner, solver=solver)
 
         self._input_V = validate_points(source_V, "source_V").copy()
         self._source = source
@@ -350,6 +363,7 @@ class NonRigidICP:
         self.max_normal_angle = max_normal_angle
         self.exclude_boundary = bool(exclude_boundary)
         self.crease_angle = crease_angle
+        self.outlier_factor = None if outlier_factor is None else float(outlier_factor)
         self.landmark_weight = float(landmark_weight)
         self.tol = float(tol)
         self.max_inner = int(max_inner)
@@ -365,6 +379,8 @@ class NonRigidICP:
         self._TV, self._TF = TV, target.F
         n = len(V)
         self._area, self._laplacian = _area_and_stiffness(V, source.F)
+        # Below this (a tenth of an edge) a distance is triangulation, not an outlier.
+        self._inlier_distance = 0.1 * float(igl.avg_edge_length(V, source.F))
         self._Vh = np.c_[V, np.ones(n)]
         self._G2 = np.array([1.0, 1.0, 1.0, self.gamma**2])
         self._normal = _NormalMatrix(self._laplacian, self._G2)
@@ -383,6 +399,7 @@ class NonRigidICP:
             self._target_boundary = target_surface_ends(TV, target.F, crease_angle)
         self.transforms = None
         self.weights = None
+        self._outlier_limit = None
         self._deformed = None
         self._distances = None
         self.iterations = []
@@ -478,6 +495,14 @@ class NonRigidICP:
         if self._target_boundary is not None:
             in_range &= ~closest_on_boundary(self._TV, self._TF, self._target_boundary,
                                              face, closest[query])
+        if self.outlier_factor is not None and in_range.any():
+            found = distance[query]
+            if self._outlier_limit is None:
+                # Set once, from where the source starts: a limit following the
+                # shrinking median would drop matches not yet reached (an inexact axis).
+                self._outlier_limit = max(self._inlier_distance,
+                                          self.outlier_factor * np.median(found[in_range]))
+            in_range &= found <= self._outlier_limit
         weight[query] = in_range
         return closest, weight, distance
 
@@ -574,6 +599,7 @@ class NonRigidICP:
         if len(stiffness) == 0 or not np.all(np.isfinite(stiffness)) or np.any(stiffness <= 0):
             raise ValueError("stiffness must be a non-empty sequence of positive numbers")
         t0 = time.perf_counter()
+        self._outlier_limit = None
         n = len(self._V)
         X = np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (n, 1))
         P = self._V.copy()

@@ -15,7 +15,9 @@ which repairs severe damage incrementally, as the paper does.
 
 The blend matches no point where the existing surface ends: on its boundary,
 and on edges creased by more than `RotateSettings.crease_angle`, which is
-where a closed scan's wall turns onto its break face.
+where a closed scan's wall turns onto its break face; nor, by default, a point
+farther than `RotateSettings.outlier_factor` times the median match distance,
+which is where a worn break's rounded edge falls away from the wall.
 """
 
 from __future__ import annotations
@@ -470,7 +472,8 @@ def _blended(CV, CF, target_V, target_F, target_ends, diag, settings, progress):
     registration = NonRigidICP(CV, CF, target_V, target_F, validated=True,
                                max_distance=settings.max_distance * diag / target_diag,
                                max_normal_angle=settings.normal_angle,
-                               crease_angle=settings.crease_angle, target_ends=target_ends)
+                               crease_angle=settings.crease_angle, target_ends=target_ends,
+                               outlier_factor=settings.outlier_factor)
     return registration.run(stiffness=settings.stiffness, progress=progress), registration
 
 

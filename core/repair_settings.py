@@ -15,9 +15,11 @@ import numpy as np
 
 from .nicp import DEFAULT_STIFFNESS
 
-# The blend's correspondence tests (degrees), compared in benchmarks/blend_creases.py.
+# The blend's correspondence tests (degrees, and a multiple of the median distance),
+# compared in benchmarks/blend_creases.py.
 BLEND_NORMAL_ANGLE = 60.0
 BLEND_CREASE_ANGLE = 60.0
+BLEND_OUTLIER_FACTOR = 5.0
 
 
 def _check_angles(settings):
@@ -26,6 +28,9 @@ def _check_angles(settings):
     crease = settings.crease_angle
     if crease is not None and (not np.isfinite(crease) or not 0 < crease <= 180):
         raise ValueError(f"crease_angle must lie in (0, 180] degrees or be None; got {crease}")
+    factor = settings.outlier_factor
+    if factor is not None and (not np.isfinite(factor) or factor <= 0):
+        raise ValueError(f"outlier_factor must be a positive number or None; got {factor}")
 
 
 def _check_non_negative(settings, names):
@@ -68,6 +73,12 @@ class RotateSettings:
         there onto a break face, which pulled copies off the wall. None: on
         the target's boundary only, as before (`benchmarks/blend_creases.py`
         compares them).
+    outlier_factor : float or None
+        The blend drops correspondences farther than this many times the
+        median distance of the copy's first matches (those within a tenth of
+        an edge are kept): a copy that already lies on the wall is not pulled
+        onto a break edge that wear has rounded off, where no crease tells
+        it. None: no such test, as in the paper.
     """
 
     mode: ClassVar[str] = "rotate"
@@ -80,6 +91,7 @@ class RotateSettings:
     blend: bool = True
     normal_angle: float = BLEND_NORMAL_ANGLE
     crease_angle: float | None = BLEND_CREASE_ANGLE
+    outlier_factor: float | None = BLEND_OUTLIER_FACTOR
 
     def __post_init__(self):
         if int(self.max_copies) < 0:
@@ -131,7 +143,7 @@ class AutoSettings:
         Non-rigid ICP stiffness schedule for the copies.
     blend : bool
         Blend the copies by non-rigid ICP (False: rigid copies).
-    normal_angle, crease_angle : float, float or None
+    normal_angle, crease_angle, outlier_factor : float, float or None, float or None
         The blend's correspondence tests (see `RotateSettings`).
     complete_base : bool
         Infer a base lost all round, with nothing below the break to show
@@ -158,6 +170,7 @@ class AutoSettings:
     blend: bool = True
     normal_angle: float = BLEND_NORMAL_ANGLE
     crease_angle: float | None = BLEND_CREASE_ANGLE
+    outlier_factor: float | None = BLEND_OUTLIER_FACTOR
     complete_base: bool = False
     segments: int | None = None
     fill_tolerance: float = 0.01
@@ -173,7 +186,8 @@ class AutoSettings:
         """The settings of the rotate stage."""
         return RotateSettings(max_copies=self.max_copies, stiffness=self.stiffness,
                               blend=self.blend, normal_angle=self.normal_angle,
-                              crease_angle=self.crease_angle)
+                              crease_angle=self.crease_angle,
+                              outlier_factor=self.outlier_factor)
 
 
 SETTINGS = {cls.mode: cls for cls in (AutoSettings, RotateSettings, RevolveSettings)}

@@ -259,3 +259,30 @@ def test_validated_meshes_register_as_if_validated_again(pot):
     checked = NonRigidICP(source, pot.F, pot.V, pot.F).run(stiffness=(2.0, 1.0))
     trusted = NonRigidICP(source, pot.F, pot.V, pot.F, validated=True).run(stiffness=(2.0, 1.0))
     np.testing.assert_array_equal(trusted, checked)
+
+
+def test_outlier_test_keeps_a_patch_on_a_wall_that_falls_away():
+    """A worn edge: the target's flat wall curves away past x = 0.6, with no crease.
+
+    The patch lies exactly on the wall, so its matches past the bend are far
+    outliers; with the outlier test they pull nothing and the patch stays flat.
+    """
+    x, y = np.meshgrid(np.linspace(0.0, 1.0, 41), np.linspace(0.0, 1.0, 41), indexing="ij")
+    V = np.c_[x.ravel(), y.ravel(), np.zeros(x.size)]
+    F = Delaunay(V[:, :2]).simplices
+    tx, ty = np.meshgrid(np.linspace(-0.2, 1.2, 71), np.linspace(-0.2, 1.2, 71), indexing="ij")
+    tz = -2.0 * np.clip(tx - 0.6, 0.0, None) ** 2
+    TV = np.c_[tx.ravel(), ty.ravel(), tz.ravel()]
+    TF = Delaunay(TV[:, :2]).simplices
+    flat = V[:, 0] < 0.5
+    sag, flat_moved = {}, {}
+    for factor in (5.0, None):
+        registration = NonRigidICP(V, F, TV, TF, max_distance=0.05, outlier_factor=factor)
+        out = registration.run()
+        sag[factor], flat_moved[factor] = -out[:, 2].min(), np.abs(out[flat, 2]).max()
+    edge = igl.avg_edge_length(V, F)
+    assert sag[5.0] < 0.05 * edge and flat_moved[5.0] < 0.005 * edge
+    # Without it, the patch is pulled down after the curve, and drags the flat part along.
+    assert sag[None] > 0.5 * edge and flat_moved[None] > 0.05 * edge
+    with pytest.raises(ValueError, match="outlier_factor"):
+        NonRigidICP(V, F, TV, TF, outlier_factor=0.0)

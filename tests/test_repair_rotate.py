@@ -187,7 +187,9 @@ def test_copies_blend_onto_a_closed_break_without_sliding_onto_its_break_face():
     diag = diagonal(pot.V)
     scores, off_wall = {}, {}
     for crease in (60.0, None):
-        result = repair_rotate(broken.V, broken.F, broken.axis, mask, crease_angle=crease)
+        # Without the outlier test, which on this fresh break drops those matches too.
+        result = repair_rotate(broken.V, broken.F, broken.axis, mask, crease_angle=crease,
+                               outlier_factor=None)
         scores[crease] = reference.score(result.repaired_V, result.repaired_F)
         distance = np.sqrt(igl.point_mesh_squared_distance(result.fill_V, pot.V, pot.F)[0])
         off_wall[crease] = np.percentile(distance, 90) / diag
@@ -195,3 +197,30 @@ def test_copies_blend_onto_a_closed_break_without_sliding_onto_its_break_face():
     # Matched to the crease and the break face, the copies were pulled off the wall.
     assert off_wall[None] > 1.5 * off_wall[60.0]
     assert scores[60.0] > scores[None] + 0.002 > reference.score(broken.V, broken.F)
+
+
+def test_copies_stay_on_the_wall_beside_a_break_worn_round():
+    """A closed broken jar whose break edges are worn round: no crease tells the break.
+
+    The copies already lie on the wall; matched to the rounded edge, which falls
+    away from it, they were pulled off. The outlier test drops those matches.
+    """
+    from core.completion import CompletionReference
+    from core.support import symmetric_support
+    from devtools.synthetic import fracture_pot, wear_breaks
+
+    pot = make_pot("jar", rng=0, n_vertices=6000)
+    broken = wear_breaks(fracture_pot(pot, 1, 0.15, rng=1))
+    mask = symmetric_support(broken.V, broken.axis, F=broken.F).mask
+    reference = CompletionReference(pot.V, pot.F, n_points=20000, rng=1)
+    diag = diagonal(pot.V)
+    scores, off_wall = {}, {}
+    for test in ("default", None):
+        options = {} if test == "default" else {"outlier_factor": None}
+        result = repair_rotate(broken.V, broken.F, broken.axis, mask, **options)
+        scores[test] = reference.score(result.repaired_V, result.repaired_F)
+        distance = np.sqrt(igl.point_mesh_squared_distance(result.fill_V, pot.V, pot.F)[0])
+        off_wall[test] = np.median(distance) / diag
+    assert off_wall["default"] < 0.001
+    assert off_wall[None] > 5 * off_wall["default"]
+    assert scores["default"] > scores[None] + 0.005 > reference.score(broken.V, broken.F)
