@@ -1,4 +1,4 @@
-"""The copies' blend with and without its crease and normal tests, on closed broken pots.
+"""The copies' blend with and without its crease, normal and outlier tests, on closed broken pots.
 
 A closed scan of a broken pot has no boundary at its break: its wall turns,
 at a crease, onto the break face. The non-rigid ICP that blends each rotated
@@ -7,13 +7,16 @@ without more, copy vertices just past a break matched the crease's edge or
 an oblique break face and were pulled off the wall. This script repairs the
 same broken pots (`devtools.synthetic.fracture_pot` by default, as in
 `benchmarks/completion.py`) about the axis `core.detect.detect_axis` finds,
-once per setting of ``crease_angle`` and ``normal_angle`` (the detection run
-once per pot), and prints E (the paper's eq. 6) per setting.
+once per setting of ``crease_angle``, ``normal_angle`` and ``outlier_factor``
+(the detection run once per pot), and prints E (the paper's eq. 6) per setting.
+An old sherd's break is worn round ("fractured worn"): no crease tells it, and
+the outlier test is what keeps copies on the wall there.
 
 Run from the repository root::
 
     python benchmarks/blend_creases.py
     python benchmarks/blend_creases.py --damage severe --settings none:60 60:60
+    python benchmarks/blend_creases.py --damage "fractured worn" --settings 60:60 60:60:5
 """
 
 from __future__ import annotations
@@ -35,14 +38,21 @@ from devtools.synthetic import KINDS, make_pot  # noqa: E402
 
 
 def parse_setting(text):
-    """'crease:normal' (degrees, 'none' for no crease test) -> (crease_angle, normal_angle)."""
-    crease, normal = text.split(":")
-    return (None if crease == "none" else float(crease)), float(normal)
+    """'crease:normal[:outlier]' -> (crease_angle, normal_angle, outlier_factor).
+
+    Angles in degrees, 'none' for no crease test; without an outlier factor,
+    no outlier test (the blend as it was before that test, the paper's).
+    """
+    crease, normal, *outlier = text.split(":")
+    return ((None if crease == "none" else float(crease)), float(normal),
+            float(outlier[0]) if outlier and outlier[0] != "none" else None)
 
 
 def label(setting):
-    crease, normal = setting
-    return f"crease {'off' if crease is None else f'{crease:g}'}, normal {normal:g}"
+    crease, normal, outlier = setting
+    text = f"crease {'off' if crease is None else f'{crease:g}'}, normal {normal:g}"
+    # The rows saved before the outlier test carry the labels without it.
+    return text if outlier is None else f"{text}, outlier {outlier:g}"
 
 
 def run(damages, kinds, handles, settings, modes, n_vertices, n_points, progress=print):
@@ -65,11 +75,12 @@ def run(damages, kinds, handles, settings, modes, n_vertices, n_points, progress
                     continue
                 repairer = Repairer(broken.V, broken.F, axis, mask)
                 for setting in settings:
-                    crease, normal = setting
+                    crease, normal, outlier = setting
                     for mode in modes:
                         start = time.process_time()
                         result = repairer.run(mode=mode, rng=1, stitch=False,
-                                              crease_angle=crease, normal_angle=normal)
+                                              crease_angle=crease, normal_angle=normal,
+                                              outlier_factor=outlier)
                         key = f"{mode} {label(setting)}"
                         row[f"e {key}"] = reference.score(*result.repaired)
                         row[f"cpu {key}"] = time.process_time() - start
@@ -110,7 +121,8 @@ def main(argv=None):
     parser.add_argument("--kinds", nargs="*", choices=KINDS, default=list(KINDS))
     parser.add_argument("--handles", type=int, nargs="*", default=[0, 1])
     parser.add_argument("--settings", nargs="*", default=["none:60", "60:60", "60:45"],
-                        help="crease_angle:normal_angle per setting ('none': no crease test)")
+                        help="crease_angle:normal_angle[:outlier_factor] per setting ('none': "
+                             "no crease test; no outlier factor: no outlier test)")
     parser.add_argument("--modes", nargs="*", choices=("auto", "rotate"), default=["auto"])
     parser.add_argument("--vertices", type=int, default=50_000)
     parser.add_argument("--points", type=int, default=100_000)
@@ -136,7 +148,7 @@ def main(argv=None):
                            for m in args.modes for s in settings)
                for r in rows if not r.get("no_axis")]
     text = "\n".join([
-        "# The copies' blend: crease and normal tests on closed broken pots",
+        "# The copies' blend: its correspondence tests on closed broken pots",
         "",
         f"Machine: {machine()}. Command: `{command('blend_creases.py', argv)}`.",
         "",
@@ -147,7 +159,8 @@ def main(argv=None):
         "median over the pots (the worst, and how many scored below their input). 'crease "
         "off' drops correspondences on the target's boundary only; 'crease 60' also on edges "
         "whose faces' normals differ by over 60 degrees; 'normal' is the largest angle "
-        "between matched normals.",
+        "between matched normals; 'outlier' drops matches farther than that many times the "
+        "median distance of the copy's first matches (none given: no such test).",
         "",
         *lines,
         "",

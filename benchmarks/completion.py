@@ -35,7 +35,8 @@ Run from the repository root::
 
 `--base-heights` runs "base H" rows (a band from below the base up to H of the
 height lost, nothing below); `--complete-base on/off` and `--fit-to-surface
-on/off` set those options of auto and revolve; `--imperfection A` makes the pots
+on/off` set those options of auto and revolve, `--blend-outliers on/off` the
+copies' outlier test (`outlier_factor`) of auto and rotate; `--imperfection A` makes the pots
 hand-made (an oval section and a wobble of A times the radius, as
 `devtools.synthetic.make_pot` makes them).
 """
@@ -59,6 +60,7 @@ sys.path.insert(0, str(ROOT))
 from core.completion import CompletionReference, occupancy  # noqa: E402
 from core.meshutil import is_watertight  # noqa: E402
 from core.repair import MODES, Repairer  # noqa: E402
+from core.repair_settings import BLEND_OUTLIER_FACTOR  # noqa: E402
 from core.stitch import is_closed_manifold  # noqa: E402
 from devtools.synthetic import (  # noqa: E402
     KINDS,
@@ -98,8 +100,18 @@ BAND_ROWS = ["neck + lip sherd", "neck", "base + foot sherd", "base"]
 NOTHING_LEFT_ROWS = ["neck", "base"]
 # Modes whose settings have `complete_base` and `fit_to_surface` (rotate has no profile).
 PROFILE_MODES = ("auto", "revolve")
+# Modes that blend rotated copies, whose settings have `outlier_factor`.
+COPY_MODES = ("auto", "rotate")
 # The command-line choices of those options: "default" leaves the mode's default.
 SWITCH = {"default": None, "on": True, "off": False}
+
+
+def copy_options(blend_outliers):
+    """The copy modes' options for a `--blend-outliers` choice (on: the default factor)."""
+    switch = SWITCH[blend_outliers]
+    if switch is None:
+        return {}
+    return {"outlier_factor": BLEND_OUTLIER_FACTOR if switch else None}
 
 
 def add_base_rows(heights):
@@ -143,10 +155,10 @@ def detected_axis(pot, seed):
     return result.axis, result.support_mask
 
 
-def run_case(pot, level, seed, n_points, detect=True, profile_options=None):
+def run_case(pot, level, seed, n_points, detect=True, profile_options=None, copy_options=None):
     broken = DAMAGE[level][1](pot, seed)
     reference = CompletionReference(pot.V, pot.F, n_points=n_points, rng=seed)
-    return score_repairs(reference, broken, seed, detect, profile_options)
+    return score_repairs(reference, broken, seed, detect, profile_options, copy_options)
 
 
 def _failure(err):
@@ -157,7 +169,8 @@ def _failure(err):
             f"({Path(where.filename).name}:{where.lineno})")
 
 
-def score_repairs(reference, broken, seed, detect=True, profile_options=None):
+def score_repairs(reference, broken, seed, detect=True, profile_options=None,
+                  copy_options=None):
     """Repair `broken` in every mode and score each against the intact `reference` (eq. 6).
 
     Parameters
@@ -175,6 +188,8 @@ def score_repairs(reference, broken, seed, detect=True, profile_options=None):
     profile_options : dict, optional
         Options of the modes with a profile (``complete_base``,
         ``fit_to_surface``); the others keep their defaults.
+    copy_options : dict, optional
+        Options of the modes with rotated copies (``outlier_factor``).
 
     Returns
     -------
@@ -208,7 +223,8 @@ def score_repairs(reference, broken, seed, detect=True, profile_options=None):
     except Exception as err:
         repairer, refused = None, _failure(err)
     for mode in MODES:
-        options = dict(profile_options or {}) if mode in PROFILE_MODES else {}
+        options = {**(profile_options or {} if mode in PROFILE_MODES else {}),
+                   **(copy_options or {} if mode in COPY_MODES else {})}
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             if repairer is None:
@@ -322,6 +338,10 @@ def main():
                         help="complete_base for auto and revolve (default: their defaults)")
     parser.add_argument("--fit-to-surface", choices=list(SWITCH), default="default",
                         help="fit_to_surface for auto and revolve (default: their defaults)")
+    parser.add_argument("--blend-outliers", choices=list(SWITCH), default="default",
+                        help=f"the copies' outlier test for auto and rotate (on: "
+                             f"outlier_factor={BLEND_OUTLIER_FACTOR:g}, off: None; default: "
+                             "their defaults)")
     parser.add_argument("--imperfection", type=float, default=0.0,
                         help="hand-made pots: oval and wobble of this fraction of the radius")
     parser.add_argument("--kinds", nargs="*", choices=KINDS, default=list(KINDS))
@@ -374,7 +394,7 @@ def main():
                                    handles=handles, imperfection=args.imperfection)
                     for level in args.damage:
                         row = run_case(pot, level, seed + 1, args.points, detect,
-                                       profile_options)
+                                       profile_options, copy_options(args.blend_outliers))
                         row.update(kind=kind, handles=handles, level=level)
                         results[(level, handles)].append(row)
                         print(f"{kind:6s} handles={handles} {level:18s} "

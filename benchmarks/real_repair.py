@@ -44,7 +44,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import command, machine, markdown_table, write_result  # noqa: E402
-from benchmarks.completion import SWITCH, cell, median, score_repairs, won_back  # noqa: E402
+from benchmarks.completion import (  # noqa: E402
+    SWITCH,
+    cell,
+    copy_options,
+    median,
+    score_repairs,
+    won_back,
+)
 from benchmarks.real_scans import DATA, load_index, load_scan  # noqa: E402
 from core.completion import CompletionReference  # noqa: E402
 from core.repair import MODES  # noqa: E402
@@ -90,7 +97,8 @@ def rim_is_up(scan):
     return not (bottom > top and top < 0.1 * np.ptp(r))
 
 
-def run(records, damages, seed, n_points, progress=print, profile_options=None):
+def run(records, damages, seed, n_points, progress=print, profile_options=None,
+        copy_options=None):
     """Every (scan, damage) case; returns one row (a dict) per case and the skipped cases."""
     rows, skipped = [], []
     # Seeds from a scan's place in the whole collection: the same case whichever scans run.
@@ -119,7 +127,8 @@ def run(records, damages, seed, n_points, progress=print, profile_options=None):
             if reference is None:
                 reference = CompletionReference(scan.V, scan.F, n_points=n_points, rng=seed)
             start = time.process_time()
-            row = score_repairs(reference, broken, case_seed, profile_options=profile_options)
+            row = score_repairs(reference, broken, case_seed, profile_options=profile_options,
+                                copy_options=copy_options)
             row.update(scan=record["file"], kind=record["kind"], damage=damage,
                        scan_closed=closed, cpu_seconds=time.process_time() - start)
             rows.append(row)
@@ -218,6 +227,9 @@ def main(argv=None):
                         help="stratified points for the completion measure")
     parser.add_argument("--fit-to-surface", choices=list(SWITCH), default="default",
                         help="fit_to_surface for auto and revolve (default: their defaults)")
+    parser.add_argument("--blend-outliers", choices=list(SWITCH), default="default",
+                        help="the copies' outlier test for auto and rotate (on: the default "
+                             "outlier_factor, off: None; default: their defaults)")
     parser.add_argument("--rows-json", type=Path, default=None,
                         help="also save the per-case rows here")
     parser.add_argument("--from-json", type=Path, nargs="*", default=None,
@@ -242,7 +254,8 @@ def main(argv=None):
     else:
         fit = SWITCH[args.fit_to_surface]
         rows, skipped = run(records, args.damage, args.seed, args.points,
-                            profile_options=None if fit is None else {"fit_to_surface": fit})
+                            profile_options=None if fit is None else {"fit_to_surface": fit},
+                            copy_options=copy_options(args.blend_outliers))
         if args.rows_json is not None:
             args.rows_json.write_text(json.dumps({"rows": rows, "skipped": skipped}, indent=1))
     wall = time.perf_counter() - start

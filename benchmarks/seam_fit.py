@@ -50,14 +50,14 @@ def load_rows(paths):
     return rows
 
 
-def table(on, off):
+def table(on, off, modes=MODES):
     """The Markdown lines: one row per (source, damage) present in both sets."""
     shared = sorted(set(on) & set(off))
     groups = {}
     for key in shared:
         groups.setdefault(key[:2], []).append(key)
     header = ["source", "damage", "cases", "E input"]
-    for m in MODES:
+    for m in modes:
         header += [f"E {m} off / on", f"won back {m} off / on",
                    f"{m}: raised / lowered by > {MOVED}", f"{m} below input off / on",
                    f"CPU s {m} off / on"]
@@ -65,7 +65,7 @@ def table(on, off):
     for (source, damage), keys in groups.items():
         a, b = [off[k] for k in keys], [on[k] for k in keys]
         cells = [source, damage, str(len(keys)), f"{median([r['e_input'] for r in a]):.3f}"]
-        for m in MODES:
+        for m in modes:
             e_off = [r[f"e_{m}"] for r in a]
             e_on = [r[f"e_{m}"] for r in b]
             w_off = [won_back(r[f"e_{m}"], r["e_input"]) for r in a]
@@ -83,11 +83,11 @@ def table(on, off):
     return markdown_table(header, lines), shared
 
 
-def moved_cases(on, off, shared):
-    """One line per case and mode that the fit moved by more than 0.005, largest first."""
+def moved_cases(on, off, shared, modes=MODES):
+    """One line per case and mode that the setting moved by more than 0.005, largest first."""
     moved = []
     for key in shared:
-        for m in MODES:
+        for m in modes:
             d = on[key][f"e_{m}"] - off[key][f"e_{m}"]
             if abs(d) > 0.005:
                 below = " (below its input)" if on[key][f"e_{m}"] < on[key]["e_input"] else ""
