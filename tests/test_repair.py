@@ -200,6 +200,8 @@ def test_settings_objects_and_options_reach_the_algorithm(case):
         repairer.run(mode="rotate", normal_angle=0.0)
     with pytest.raises(ValueError, match="crease_angle must lie in"):
         repairer.run(mode="auto", crease_angle=float("nan"))
+    with pytest.raises(ValueError, match="outlier_factor must be a positive number"):
+        repairer.run(mode="auto", outlier_factor=-1.0)
 
 
 @pytest.fixture
