@@ -20,53 +20,29 @@ Run from the repository root::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import command, machine, write_result  # noqa: E402
-from benchmarks.seam_fit import load_rows, moved_cases, table  # noqa: E402
+from benchmarks.common import write_result  # noqa: E402
+from benchmarks.seam_fit import comparison_text, load_rows, on_off_parser  # noqa: E402
 
 MODES = ("auto", "rotate")
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--on", type=Path, nargs="+", required=True,
-                        help="rows made with --blend-outliers on (or the default)")
-    parser.add_argument("--off", type=Path, nargs="+", required=True,
-                        help="rows made with --blend-outliers off")
+    parser = on_off_parser(__doc__, "--blend-outliers", "blend_outliers.md")
     parser.add_argument("--title", default="on the benchmark cases",
                         help="what the compared cases are, for the heading")
-    parser.add_argument("--out", type=Path,
-                        default=ROOT / "benchmarks" / "results" / "blend_outliers.md")
     args = parser.parse_args(argv)
-    on, off = load_rows(args.on), load_rows(args.off)
-    lines, shared = table(on, off, MODES)
-    summed = {m: sum(on[k][f"e_{m}"] - off[k][f"e_{m}"] for k in shared) for m in MODES}
-    text = "\n".join([
-        f"# The copies' blend with and without its outlier test, {args.title}",
-        "",
-        f"Machine: {machine()}. Command: `{command('blend_outliers.py', argv)}`.",
-        "",
-        "E from the rows' own points (completion.py: 400000 for open pots, 100000 for "
-        "closed; real_repair.py: 200000). Medians per row; won back = (E_repair - E_input) "
-        "/ (1 - E_input); CPU seconds of the repairing process per repair (median). 'off / "
-        "on': without the outlier test (the paper's blend) / with it (the default).",
-        "",
-        *lines,
-        "",
-        f"Summed over the {len(shared)} cases, the outlier test moved E by "
-        + ", ".join(f"{summed[m]:+.3f} ({m})" for m in MODES) + ".",
-        "",
-        "Cases moved by more than 0.005:",
-        "",
-        *(moved_cases(on, off, shared, MODES) or ["none"]),
-        "",
-    ])
+    text = comparison_text(
+        load_rows(args.on), load_rows(args.off), MODES,
+        f"The copies' blend with and without its outlier test, {args.title}",
+        "the outlier test", argv, "blend_outliers.py",
+        legend="'off / on': without the outlier test (the paper's blend) / with it (the "
+               "default).")
     print(text)
     write_result(args.out, text)
 

@@ -97,37 +97,51 @@ def moved_cases(on, off, shared, modes=MODES):
     return [line for _, line in sorted(moved, reverse=True)]
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--on", type=Path, nargs="+", required=True,
-                        help="rows made with --fit-to-surface on")
-    parser.add_argument("--off", type=Path, nargs="+", required=True,
-                        help="rows made with --fit-to-surface off")
-    parser.add_argument("--out", type=Path,
-                        default=ROOT / "benchmarks" / "results" / "seam_fit.md")
-    args = parser.parse_args(argv)
-    on, off = load_rows(args.on), load_rows(args.off)
-    lines, shared = table(on, off)
-    summed = {m: sum(on[k][f"e_{m}"] - off[k][f"e_{m}"] for k in shared) for m in MODES}
-    text = "\n".join([
-        "# The profile's fill fitted to the surface beside the break: on and off",
+def comparison_text(on, off, modes, heading, moved_by, argv, script, legend=""):
+    """The Markdown report of rows `on` against rows `off` (as `load_rows` returns them).
+
+    `moved_by` names what is compared in the summing sentence ("the fit");
+    `legend` is an extra sentence after the description of the measure.
+    """
+    lines, shared = table(on, off, modes)
+    summed = {m: sum(on[k][f"e_{m}"] - off[k][f"e_{m}"] for k in shared) for m in modes}
+    return "\n".join([
+        f"# {heading}",
         "",
-        f"Machine: {machine()}. Command: `{command('seam_fit.py', argv)}`.",
+        f"Machine: {machine()}. Command: `{command(script, argv)}`.",
         "",
         "E from the rows' own points (completion.py: 400000 for open pots, 100000 for "
         "closed; real_repair.py: 200000). Medians per row; won back = (E_repair - E_input) "
-        "/ (1 - E_input); CPU seconds of the repairing process per repair (median).",
+        "/ (1 - E_input); CPU seconds of the repairing process per repair (median)."
+        + (f" {legend}" if legend else ""),
         "",
         *lines,
         "",
-        f"Summed over the {len(shared)} cases, the fit moved E by "
-        + ", ".join(f"{summed[m]:+.3f} ({m})" for m in MODES) + ".",
+        f"Summed over the {len(shared)} cases, {moved_by} moved E by "
+        + ", ".join(f"{summed[m]:+.3f} ({m})" for m in modes) + ".",
         "",
         "Cases moved by more than 0.005:",
         "",
-        *(moved_cases(on, off, shared) or ["none"]),
+        *(moved_cases(on, off, shared, modes) or ["none"]),
         "",
     ])
+
+
+def on_off_parser(doc, switch, result):
+    """The command line of a comparison: --on and --off rows, --out (default `result`)."""
+    parser = argparse.ArgumentParser(description=doc.split("\n")[0])
+    for value in ("on", "off"):
+        parser.add_argument(f"--{value}", type=Path, nargs="+", required=True,
+                            help=f"rows made with {switch} {value}")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / result)
+    return parser
+
+
+def main(argv=None):
+    args = on_off_parser(__doc__, "--fit-to-surface", "seam_fit.md").parse_args(argv)
+    text = comparison_text(load_rows(args.on), load_rows(args.off), MODES,
+                           "The profile's fill fitted to the surface beside the break: on and off",
+                           "the fit", argv, "seam_fit.py")
     print(text)
     write_result(args.out, text)
 
