@@ -14,7 +14,9 @@ pot breaks, each case seeded:
 - "fractured": where the scan, cleaned as the repair cleans it
   (`core.validate.validate_mesh`), is a closed solid, a fragment subtracted
   by an exact boolean (`fracture_pot`), leaving a closed broken solid with
-  its break faces, as a real broken pot is scanned.
+  its break faces, as a real broken pot is scanned;
+- "fractured worn": the same fracture with its break edges then worn round
+  (`wear_breaks`), as an old sherd's are: no crease tells the break.
 
 The axis and support are those `core.detect.detect_axis` finds on the
 broken scan, as a restorer would run it; the repair then runs in every mode
@@ -57,7 +59,13 @@ from core.completion import CompletionReference  # noqa: E402
 from core.repair import MODES  # noqa: E402
 from core.stitch import is_closed_manifold  # noqa: E402
 from core.validate import validate_mesh  # noqa: E402
-from devtools.synthetic import Pot, break_band, break_pot, fracture_pot  # noqa: E402
+from devtools.synthetic import (  # noqa: E402
+    Pot,
+    break_band,
+    break_pot,
+    fracture_pot,
+    wear_breaks,
+)
 
 # name: (description, damage(scan, seed) -> broken scan). Heights are fractions of the
 # scan's height along its reference axis, which points from the foot to the rim on
@@ -72,6 +80,9 @@ DAMAGE = {
                                                       rng=seed)),
     "fractured": ("closed scans: 1 fragment x 0.12 subtracted exactly",
                   lambda scan, seed: fracture_pot(scan, 1, 0.12, rng=seed)),
+    # Last, so that the other damages keep their seeds.
+    "fractured worn": ("closed scans: as fractured, the break edges then worn round",
+                       lambda scan, seed: wear_breaks(fracture_pot(scan, 1, 0.12, rng=seed))),
 }
 
 # The default subset: every kind of vessel, closed and not (see the README of the data).
@@ -116,11 +127,12 @@ def run(records, damages, seed, n_points, progress=print, profile_options=None,
         for damage in damages:
             # The same case whichever damages run with it.
             case_seed = 1000 * seed + 10 * si + list(DAMAGE).index(damage) + 1
-            if damage == "fractured" and not is_closed_manifold(solid.F):
+            fractured = damage.startswith("fractured")
+            if fractured and not is_closed_manifold(solid.F):
                 skipped.append((record["file"], damage, "the scan is not a closed solid"))
                 continue
             try:
-                broken = DAMAGE[damage][1](solid if damage == "fractured" else scan, case_seed)
+                broken = DAMAGE[damage][1](solid if fractured else scan, case_seed)
             except ValueError as err:  # the damage left nothing usable: say so, count nothing
                 skipped.append((record["file"], damage, str(err).splitlines()[0]))
                 continue
