@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import igl
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
 from scipy.spatial import cKDTree
 
 from .fill_check import near_break
@@ -83,17 +85,28 @@ def surface_offsets(P, normals, original_V, original_F, reach, min_cos=SEAM_MIN_
 def harmonic_offsets(V, F, at, values):
     """The harmonic field on the mesh (V, F) taking `values` at vertices `at`.
 
-    libigl's harmonic coordinates (cotangent weights, so that on a flat
-    stretch the field is linear). Vertices of a connected part with no value
-    get zero. `values` (b,) or (b, d) gives a field (n,) or (n, d).
+    Cotangent weights, so that on a flat stretch the field is linear.
+    Vertices of a connected part with no value get zero. `values` (b,) or
+    (b, d) gives a field (n,) or (n, d).
     """
+    F = np.asarray(F, dtype=np.int64)
     values = np.asarray(values, dtype=float)
+    field = np.zeros((len(V), *values.shape[1:]))
     if len(at) == 0:
-        return np.zeros((len(V), *values.shape[1:]))
-    columns = values.reshape(len(at), -1)
-    field = igl.harmonic(np.asarray(V, dtype=float), np.asarray(F, dtype=np.int64),
-                         np.asarray(at, dtype=np.int64), columns, 1)
-    return field.reshape(len(V), *values.shape[1:])
+        return field
+    L = -igl.cotmatrix(V, F)
+    known = np.zeros(len(V), dtype=bool)
+    known[at] = True
+    field[at] = values
+    free = np.flatnonzero(~known)
+    if len(free) == 0:
+        return field
+    # A small pull to zero: a part with no measured value stays where it is. (libigl's
+    # harmonic has none, and fails outright on some closed pots' fill regions.)
+    system = (L[free][:, free] + 1e-9 * sp.identity(len(free))).tocsc()
+    rhs = -L[free][:, np.flatnonzero(known)] @ field[known]
+    field[free] = np.reshape(spsolve(system, rhs), field[free].shape)
+    return field
 
 
 def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
