@@ -49,15 +49,38 @@ def _grid(lo, hi, voxel, pad=2):
     return counts, origin, axes
 
 
-def _surface(occupied, axes, voxel):
-    """Marching cubes of a (lightly blurred) boolean grid: a closed, outward mesh."""
-    field = ndimage.gaussian_filter(occupied.astype(float), sigma=0.6)
+def _surface(occupied, axes, voxel, surface=None):
+    """Closed, outward marching-cubes surface of a boolean grid.
+
+    With ``surface`` (V, F), the mesh whose inside `occupied` samples, the
+    field is the signed distance to it at the grid points beside a change of
+    `occupied` (negative inside, clipped to two voxels): the surface then
+    follows the mesh to well within a voxel wherever the mesh bounds the
+    occupied region (a thin wall keeps its thickness), and elsewhere runs
+    midway between the grid points. Without it, the field is the lightly
+    blurred grid, which rounds and thins a wall a few voxels thick.
+    """
+    occupied = np.asarray(occupied, dtype=bool)
+    if surface is None:
+        field = ndimage.gaussian_filter(occupied.astype(float), sigma=0.6) - 0.5
+    else:
+        clip = 2.0 * voxel
+        field = np.where(occupied, clip, -clip)
+        # Marching cubes reads the field only at the ends of grid edges it crosses.
+        beside = occupied ^ ndimage.binary_erosion(occupied, border_value=1)
+        beside |= ~occupied & ndimage.binary_dilation(occupied)
+        idx = np.argwhere(beside)
+        origin = np.array([a[0] for a in axes])
+        sqr, _, _ = igl.point_mesh_squared_distance(origin + idx * voxel, *surface)
+        # Off zero, so that no grid point lies on the surface extracted.
+        distance = np.clip(np.sqrt(sqr), 1e-6 * voxel, clip)
+        field[beside] = np.where(occupied[beside], distance, -distance)
     counts = occupied.shape
     Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
     points = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
     values = np.ascontiguousarray(field.transpose(2, 1, 0)).ravel()
     V, F, _ = igl.marching_cubes(values, points, int(counts[0]), int(counts[1]),
-                                 int(counts[2]), 0.5)
+                                 int(counts[2]), 0.0)
     V, F = np.asarray(V), np.asarray(F, dtype=np.int64)
     if len(F) and signed_volume(V, F) < 0:
         F = F[:, ::-1]
@@ -745,9 +768,11 @@ def _stitch_boolean(V, F, fill_V, fill_F, voxel, want_piece, progress):
             return (V, F), _EMPTY, "boolean", ["stitched: the fill adds nothing to the closed "
                                                "original"]
         report(progress, 0.6, "stitching: exact union with the original")
-        # Two voxels into the original, so that the union fuses instead of touching.
-        grown = ndimage.binary_dilation(added, iterations=2) & (added | in_original)
-        PV, PF = _surface(grown, axes, voxel)
+        # Two voxels into the original, so that the union fuses instead of touching; out of
+        # it, the inside before the opening, so that a thin part beside the fill's body keeps
+        # its thickness. Its surface then follows the fill's to within the voxel.
+        grown = ndimage.binary_dilation(added, iterations=2) & inside
+        PV, PF = _surface(grown, axes, voxel, surface=(RV, RF))
         grown_solid = _manifold(PV, PF)
         stitched = original + grown_solid
         # Stitched minus original is the grown solid minus the original: the same solid (the
@@ -783,7 +808,7 @@ def _stitch_voxel(V, F, fill_V, fill_F, voxel, route_note, want_piece, progress)
     inside, near = _occupancy_grid(RV, RF, axes)
     origin = np.array([a[0] for a in axes])
     report(progress, 0.6, "stitching: surface of the solid")
-    SV, SF = _surface(inside, axes, voxel)
+    SV, SF = _surface(inside, axes, voxel, surface=(RV, RF))
     if not is_watertight(SF):
         raise ValueError("the stitched surface could not be closed; try another voxel size")
     if not want_piece:

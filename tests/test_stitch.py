@@ -59,6 +59,27 @@ def test_a_closed_original_is_stitched_exactly_into_one_solid(closed_break):
     assert signed_volume(PV, PF) == pytest.approx(added, rel=1e-3)
 
 
+def test_the_boolean_union_follows_the_fill_surface_not_its_voxels(closed_break):
+    """The fill is the intact jar's own surface where the cube cut it away (a wall about
+    2.5 voxels thick): the stitched solid's new surface lies on it, not a blurred voxel
+    surface inside it (that one stood a tenth of a voxel off at the median, a quarter at
+    the 90th percentile, and lost 5.5 % of the wall's volume)."""
+    intact, V, F, _, _ = closed_break
+    centroids = intact.V[intact.F].mean(axis=1)
+    cut = np.all((centroids > [0.15, 0.45, 0.0]) & (centroids < [0.55, 0.85, 0.4]), axis=1)
+    used, FF = np.unique(intact.F[cut], return_inverse=True)
+    FV, FF = intact.V[used], FF.reshape(-1, 3)
+    (SV, SF), _, route, _ = stitch_fill(V, F, FV, FF, want_piece=False)
+    assert route == "boolean" and is_closed_manifold(SF)
+    new = np.sqrt(igl.point_mesh_squared_distance(SV, V, F)[0]) > 1e-9
+    off = np.sqrt(igl.point_mesh_squared_distance(SV[new], intact.V, intact.F)[0])
+    voxel = core.stitch.default_voxel(V, F)
+    assert np.median(off) < 0.02 * voxel and np.percentile(off, 90) < 0.05 * voxel
+    added = signed_volume(SV, SF) - signed_volume(V, F)
+    missing = signed_volume(intact.V, intact.F) - signed_volume(V, F)
+    assert added == pytest.approx(missing, rel=0.04)
+
+
 R, H = 0.5, 1.0  # the cup of the bridging tests
 
 
