@@ -54,7 +54,7 @@ def _surface(occupied, axes, voxel, surface=None):
 
     With ``surface`` (V, F), the mesh whose inside `occupied` samples, the
     field is the signed distance to it at the grid points beside a change of
-    `occupied` (negative inside, clipped to two voxels): the surface then
+    `occupied` (positive inside, clipped to two voxels): the surface then
     follows the mesh to well within a voxel wherever the mesh bounds the
     occupied region (a thin wall keeps its thickness), and elsewhere runs
     midway between the grid points. Without it, the field is the lightly
@@ -69,11 +69,21 @@ def _surface(occupied, axes, voxel, surface=None):
         # Marching cubes reads the field only at the ends of grid edges it crosses.
         beside = occupied ^ ndimage.binary_erosion(occupied, border_value=1)
         beside |= ~occupied & ndimage.binary_dilation(occupied)
-        idx = np.argwhere(beside)
         origin = np.array([a[0] for a in axes])
-        sqr, _, _ = igl.point_mesh_squared_distance(origin + idx * voxel, *surface)
-        # Off zero, so that no grid point lies on the surface extracted.
-        distance = np.clip(np.sqrt(sqr), 1e-6 * voxel, clip)
+        points = origin + np.argwhere(beside) * voxel
+        # Only the triangles within reach of those points: on the boolean route the grid
+        # spans the fill, a small part of the vessel.
+        SV, SF = surface
+        corners = SV[SF]
+        within = np.zeros(len(SF), dtype=bool)
+        if len(points):
+            within = np.all((corners.min(axis=1) <= points.max(axis=0) + clip)
+                            & (corners.max(axis=1) >= points.min(axis=0) - clip), axis=1)
+        distance = np.full(len(points), clip)
+        if within.any():
+            sqr, _, _ = igl.point_mesh_squared_distance(points, SV, SF[within])
+            # Off zero, so that no grid point lies on the surface extracted.
+            distance = np.clip(np.sqrt(sqr), 1e-6 * voxel, clip)
         field[beside] = np.where(occupied[beside], distance, -distance)
     counts = occupied.shape
     Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
