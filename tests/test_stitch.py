@@ -201,8 +201,14 @@ def test_a_non_manifold_original_is_stitched_on_voxels_only_when_asked():
     V = np.vstack([broken.V, broken.V[[a, b]].mean(axis=0) + np.array([0.0, 0.0, 0.01])])
     F = np.vstack([broken.F, [[a, b, len(broken.V)]]])
     assert not igl.is_edge_manifold(F)[0]
-    (_, SF), piece, route, notes = stitch_fill(V, F, *fill, voxel=0.02)
+    (SV, SF), piece, route, notes = stitch_fill(V, F, *fill, voxel=0.02)
     assert route == "voxel" and is_closed_manifold(SF)
+    # On the surface of the original and its fill, not a voxel surface beside it (the
+    # blurred grid's stood a tenth of a voxel off at the median, a quarter at the 90th
+    # percentile).
+    off = np.sqrt(igl.point_mesh_squared_distance(
+        SV, np.vstack([V, fill[0]]), np.vstack([F, fill[1] + len(V)]))[0])
+    assert np.median(off) < 0.01 * 0.02 and np.percentile(off, 90) < 0.05 * 0.02
     assert is_closed_manifold(piece[1])
     assert any("not edge-manifold" in note for note in notes)
 
