@@ -39,6 +39,7 @@ from .progress import report, sub_progress
 from .validate import degenerate_faces
 
 MAX_VOXELS = 3_000_000
+REGION_CHECK = 4  # every 4th voxel of a region off the surface is read (_occupancy_grid)
 CROSSING_CHUNK = 2_000_000  # (face, grid line) pairs at a time in closed_inside_grid
 
 
@@ -125,9 +126,11 @@ def _occupancy_grid(V, F, axes, band=3, known=None, band_surface=None):
     """Inside of (V, F) by winding number on the grid `axes`, evaluated where it matters.
 
     Only voxels within `band` voxels of the surface are evaluated one by one;
-    each connected region of the voxels farther away is all inside or all
-    outside, so one winding number decides it. All of them are evaluated in
-    one call, so that the mesh's tree is built once.
+    a connected region of the voxels farther away is all inside or all
+    outside where the surface bounds it, so one winding number decides it,
+    checked on every `REGION_CHECK`-th voxel of the region: where an open
+    surface leaves inside and outside to meet in air, a region whose checks
+    disagree is evaluated voxel by voxel.
 
     Parameters
     ----------
@@ -157,21 +160,34 @@ def _occupancy_grid(V, F, axes, band=3, known=None, band_surface=None):
     near[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
     near = ndimage.binary_dilation(near, iterations=band)
     evaluated = near if known is None else near & ~known
-    idx = np.argwhere(evaluated)
     labels, n_labels = ndimage.label(~near)
     reps = np.zeros((0, 3), dtype=np.int64)
     if n_labels:
         firsts = ndimage.minimum_position(np.ones(counts), labels, index=np.arange(1, n_labels + 1))
         reps = np.asarray(firsts, dtype=np.int64).reshape(-1, 3)
-    winding = occupancy(V, F, origin + np.vstack([idx, reps]) * voxel)
+    # An open surface (a fill alone) does not bound those regions: its inside and outside
+    # meet in air between its border and the break. Every REGION_CHECK-th voxel of a region
+    # is read too; a region whose readings disagree is read voxel by voxel.
+    lattice = np.zeros(counts, dtype=bool)
+    lattice[::REGION_CHECK, ::REGION_CHECK, ::REGION_CHECK] = True
+    checks = np.argwhere(lattice & (labels > 0) & (True if known is None else ~known))
+    idx = np.argwhere(evaluated)
+    winding = occupancy(V, F, origin + np.vstack([idx, reps, checks]) * voxel)
     inside = np.zeros(counts, dtype=bool)
     inside[evaluated] = winding[:len(idx)]
-    region_inside = winding[len(idx):]
+    region_inside = winding[len(idx):len(idx) + len(reps)]
+    check_inside = winding[len(idx) + len(reps):]
+    check_label = labels[tuple(checks.T)]
+    mixed = np.zeros(n_labels + 1, dtype=bool)
+    mixed[check_label[check_inside != region_inside[check_label - 1]]] = True
     if known is not None:
         region_inside = region_inside | known[tuple(reps.T)]
         inside |= known
     if n_labels:
-        inside |= np.r_[False, region_inside][labels]
+        inside |= np.r_[False, region_inside & ~mixed[1:]][labels]
+    if mixed.any():
+        rest = np.argwhere(mixed[labels] & (True if known is None else ~known))
+        inside[tuple(rest.T)] = occupancy(V, F, origin + rest * voxel)
     return inside, near
 
 
