@@ -303,6 +303,23 @@ def _grid_points(axes):
     return np.stack([X, Y, Z], axis=-1)
 
 
+def test_the_occupancy_grid_of_an_open_surface_matches_its_winding_number_everywhere():
+    """A box with its top face missing: inside and outside meet in air through the opening,
+    far from any triangle, so a region off the surface is not all one side. Each grid
+    point is compared with its own winding number (the open box's inside is about 5/6)."""
+    V, F = box_mesh(subdivisions=4)
+    top = V[F].mean(axis=1)[:, 2] > 0.5 - 1e-9
+    used, F = np.unique(F[~top], return_inverse=True)
+    V, F = V[used], F.reshape(-1, 3)
+    axes = [np.linspace(-1.0, 1.0, 41)] * 3
+    inside, near = core.stitch._occupancy_grid(V, F, axes)
+    points = _grid_points(axes)
+    expected = core.stitch.occupancy(V, F, points.reshape(-1, 3)).reshape(inside.shape)
+    assert expected[20, 20, 20] and not expected[0, 0, 0]
+    assert (~near).sum() > 10_000  # most points are off the surface, read by region
+    np.testing.assert_array_equal(inside, expected)
+
+
 def test_closed_inside_grid_box_with_vertices_on_the_grid_lines():
     # Box faces at +-1 and vertices every 0.25: grid lines run along faces and through
     # edges and vertices, the case the lines' small offset is for.
