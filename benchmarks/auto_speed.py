@@ -33,7 +33,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# (kind, handles, damage of benchmarks/completion.py): its slowest auto repairs.
+# (kind, handles, damage of benchmarks/completion.py): its slowest auto repairs of open pots,
+# then of closed ones (stitched by the exact union).
 CASES = [
     ("bottle", 0, "base + foot sherd"),
     ("jar", 1, "base + foot sherd"),
@@ -42,6 +43,10 @@ CASES = [
     ("bowl", 1, "severe"),
     ("bottle", 0, "neck + lip sherd"),
     ("bottle", 1, "neck + lip sherd"),
+    ("bowl", 1, "fractured severe"),
+    ("bowl", 1, "fractured worn"),
+    ("jar", 1, "fractured worn"),
+    ("bowl", 0, "fractured worn"),
 ]
 TARGET_SECONDS = 15.0  # per auto repair at about 50k, stitching and piece included (issue 11)
 

@@ -50,30 +50,36 @@ def load_rows(paths):
     return rows
 
 
-def table(on, off, modes=MODES):
-    """The Markdown lines: one row per (source, damage) present in both sets."""
+def table(on, off, modes=MODES, measure="e", labels=("off", "on")):
+    """The Markdown lines: one row per (source, damage) present in both sets.
+
+    `measure` is the rows' key of the compared E ("e", or "e_stitched" for the
+    stitched mesh); `labels` name the two sets in the headers.
+    """
     shared = sorted(set(on) & set(off))
+    name = "E stitched" if measure == "e_stitched" else "E"
+    pair = " / ".join(labels)
     groups = {}
     for key in shared:
         groups.setdefault(key[:2], []).append(key)
     header = ["source", "damage", "cases", "E input"]
     for m in modes:
-        header += [f"E {m} off / on", f"won back {m} off / on",
-                   f"{m}: raised / lowered by > {MOVED}", f"{m} below input off / on",
-                   f"CPU s {m} off / on"]
+        header += [f"{name} {m} {pair}", f"won back {m} {pair}",
+                   f"{m}: raised / lowered by > {MOVED}", f"{m} below input {pair}",
+                   f"CPU s {m} {pair}"]
     lines = []
     for (source, damage), keys in groups.items():
         a, b = [off[k] for k in keys], [on[k] for k in keys]
         cells = [source, damage, str(len(keys)), f"{median([r['e_input'] for r in a]):.3f}"]
         for m in modes:
-            e_off = [r[f"e_{m}"] for r in a]
-            e_on = [r[f"e_{m}"] for r in b]
-            w_off = [won_back(r[f"e_{m}"], r["e_input"]) for r in a]
-            w_on = [won_back(r[f"e_{m}"], r["e_input"]) for r in b]
+            e_off = [r[f"{measure}_{m}"] for r in a]
+            e_on = [r[f"{measure}_{m}"] for r in b]
+            w_off = [won_back(e, r["e_input"]) for e, r in zip(e_off, a, strict=True)]
+            w_on = [won_back(e, r["e_input"]) for e, r in zip(e_on, b, strict=True)]
             up = sum(y - x > MOVED for x, y in zip(e_off, e_on, strict=True))
             down = sum(x - y > MOVED for x, y in zip(e_off, e_on, strict=True))
-            below_off = sum(r[f"e_{m}"] < r["e_input"] for r in a)
-            below_on = sum(r[f"e_{m}"] < r["e_input"] for r in b)
+            below_off = sum(e < r["e_input"] for e, r in zip(e_off, a, strict=True))
+            below_on = sum(e < r["e_input"] for e, r in zip(e_on, b, strict=True))
             cpu_off = median([r.get(f"cpu_{m}", float("nan")) for r in a])
             cpu_on = median([r.get(f"cpu_{m}", float("nan")) for r in b])
             cells += [f"{median(e_off):.3f} / {median(e_on):.3f}",
@@ -83,28 +89,30 @@ def table(on, off, modes=MODES):
     return markdown_table(header, lines), shared
 
 
-def moved_cases(on, off, shared, modes=MODES):
+def moved_cases(on, off, shared, modes=MODES, measure="e"):
     """One line per case and mode that the setting moved by more than 0.005, largest first."""
     moved = []
     for key in shared:
         for m in modes:
-            d = on[key][f"e_{m}"] - off[key][f"e_{m}"]
-            if abs(d) > 0.005:
-                below = " (below its input)" if on[key][f"e_{m}"] < on[key]["e_input"] else ""
-                moved.append((abs(d), f"- {key[0]}, {key[1]}, {key[2]}, {m}: "
-                                      f"{off[key][f'e_{m}']:.4f} -> {on[key][f'e_{m}']:.4f}"
-                                      f"{below}"))
+            before, after = off[key][f"{measure}_{m}"], on[key][f"{measure}_{m}"]
+            if abs(after - before) > 0.005:
+                below = " (below its input)" if after < on[key]["e_input"] else ""
+                moved.append((abs(after - before), f"- {key[0]}, {key[1]}, {key[2]}, {m}: "
+                                                   f"{before:.4f} -> {after:.4f}{below}"))
     return [line for _, line in sorted(moved, reverse=True)]
 
 
-def comparison_text(on, off, modes, heading, moved_by, argv, script, legend=""):
+def comparison_text(on, off, modes, heading, moved_by, argv, script, legend="", measure="e",
+                    labels=("off", "on")):
     """The Markdown report of rows `on` against rows `off` (as `load_rows` returns them).
 
     `moved_by` names what is compared in the summing sentence ("the fit");
-    `legend` is an extra sentence after the description of the measure.
+    `legend` is an extra sentence after the description of the measure;
+    `measure` and `labels` as in `table`.
     """
-    lines, shared = table(on, off, modes)
-    summed = {m: sum(on[k][f"e_{m}"] - off[k][f"e_{m}"] for k in shared) for m in modes}
+    lines, shared = table(on, off, modes, measure, labels)
+    summed = {m: sum(on[k][f"{measure}_{m}"] - off[k][f"{measure}_{m}"] for k in shared)
+              for m in modes}
     return "\n".join([
         f"# {heading}",
         "",
@@ -117,12 +125,13 @@ def comparison_text(on, off, modes, heading, moved_by, argv, script, legend=""):
         "",
         *lines,
         "",
-        f"Summed over the {len(shared)} cases, {moved_by} moved E by "
+        f"Summed over the {len(shared)} cases, {moved_by} moved "
+        f"{'E stitched' if measure == 'e_stitched' else 'E'} by "
         + ", ".join(f"{summed[m]:+.3f} ({m})" for m in modes) + ".",
         "",
         "Cases moved by more than 0.005:",
         "",
-        *(moved_cases(on, off, shared, modes) or ["none"]),
+        *(moved_cases(on, off, shared, modes, measure) or ["none"]),
         "",
     ])
 
