@@ -101,7 +101,7 @@ def missing_piece(
     if grid is None:
         report(progress, 1.0, "nothing is missing")
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
-    piece = grid.piece(SV, SF, original, tolerance, progress)
+    piece, air = grid.piece(SV, SF, original, tolerance, progress)
 
     report(progress, 0.8, "removing slivers")
     piece = _without_slivers(piece, voxel, min_volume)
@@ -110,7 +110,7 @@ def missing_piece(
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
 
     report(progress, 0.9, "surface of the piece")
-    V, F = _closed_surface(piece, grid.origin, voxel, grid.pad)
+    V, F = _closed_surface(piece, grid.origin, voxel, grid.pad, solid=(SV, SF), air=air)
     report(progress, 1.0, "done")
     return V, F
 
@@ -201,11 +201,16 @@ class _VoxelBand:
         return cls(ijk[np.isfinite(close)], centres[np.isfinite(close)], counts, origin)
 
     def piece(self, SV, SF, original, tolerance, progress):
-        """(counts) bool grid: voxels inside the solid and not covered by the original."""
+        """(counts) bool grids: voxels inside the solid and not covered by the original, and
+        voxels found outside the solid (air; untested voxels are not)."""
         report(progress, 0.1, "occupancy of the completed solid")
         # Beside an original vertex a voxel is covered whatever the solid: not tested.
-        candidates = np.flatnonzero(original.far_from_vertices(self.centres, tolerance))
-        candidates = candidates[occupancy(SV, SF, self.centres[candidates])]
+        tested = np.flatnonzero(original.far_from_vertices(self.centres, tolerance))
+        in_solid = occupancy(SV, SF, self.centres[tested])
+        air = np.zeros(tuple(self.counts), dtype=bool)
+        outside = self.ijk[tested[~in_solid]]
+        air[outside[:, 0], outside[:, 1], outside[:, 2]] = True
+        candidates = tested[in_solid]
         report(progress, 0.5, "distance to the original")
         covered = original.squared_distance(self.centres[candidates]) < tolerance**2
         report(progress, 0.7, "occupancy of the original")
@@ -214,7 +219,7 @@ class _VoxelBand:
         piece = np.zeros(tuple(self.counts), dtype=bool)
         inside_piece = self.ijk[candidates[~covered]]
         piece[inside_piece[:, 0], inside_piece[:, 1], inside_piece[:, 2]] = True
-        return piece
+        return piece, air
 
 
 class _Surface:
@@ -269,8 +274,15 @@ def _without_slivers(piece, voxel, min_volume):
     return piece
 
 
-def _closed_surface(piece, origin, voxel, pad):
-    """Closed outward surface (V, F) of a non-empty voxel grid whose voxel 0 is at `origin`."""
+def _closed_surface(piece, origin, voxel, pad, solid=None, air=None):
+    """Closed outward surface (V, F) of a non-empty voxel grid whose voxel 0 is at `origin`.
+
+    The field is the lightly blurred grid; with the completed `solid` (V, F) and the
+    `air` grid (voxels found outside it), the surface follows the solid's own where the
+    piece meets air, by the signed distance to it there, instead of standing a fraction
+    of a voxel inside it (a wall four voxels thick lost about a tenth of its thickness).
+    Along the original the blurred grid keeps the clearance.
+    """
     # Crop to the piece with empty layers all round, so that its surface closes.
     found = np.argwhere(piece)
     first = found.min(axis=0) - pad
@@ -279,16 +291,42 @@ def _closed_surface(piece, origin, voxel, pad):
     shape = np.array(piece.shape)
     corner = origin + first * voxel
 
-    field = ndimage.gaussian_filter(piece.astype(float), sigma=0.6)
+    field = ndimage.gaussian_filter(piece.astype(float), sigma=0.6) - 0.5
+    if solid is not None:
+        air = air[first[0] : last[0], first[1] : last[1], first[2] : last[2]]
+        _follow_solid(field, piece, air, corner, voxel, solid)
     # Marching cubes wants x fastest: transpose the (x, y, z) array to (z, y, x) order.
     axes = [corner[k] + voxel * np.arange(shape[k]) for k in range(3)]
     Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
     grid = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
     values = np.ascontiguousarray(field.transpose(2, 1, 0)).ravel()
-    V, F, _ = igl.marching_cubes(values, grid, int(shape[0]), int(shape[1]), int(shape[2]), 0.5)
+    V, F, _ = igl.marching_cubes(values, grid, int(shape[0]), int(shape[1]), int(shape[2]), 0.0)
     V, F = np.asarray(V), np.asarray(F, dtype=np.int64)
     if signed_volume(V, F) < 0:
         F = F[:, ::-1]
     if not is_watertight(F):
         raise ValueError("the missing piece could not be made watertight; try another voxel size")
     return V, np.ascontiguousarray(F)
+
+
+def _follow_solid(field, piece, air, corner, voxel, solid):
+    """Set `field` (blurred grid minus a half, in place) to the signed distance to `solid`
+    at the voxels where the piece meets air: the air voxels beside the piece and the piece
+    voxels beside them, in units of the blurred step's slope near its half (2/3 a voxel)."""
+    meets = air & ndimage.binary_dilation(piece)
+    inner = piece & ndimage.binary_dilation(meets)
+    idx = np.vstack([np.argwhere(meets), np.argwhere(inner)])
+    if len(idx) == 0:
+        return
+    points = corner + idx * voxel
+    SV, SF = solid
+    corners = SV[SF]
+    within = np.all((corners.min(axis=1) <= points.max(axis=0) + voxel)
+                    & (corners.max(axis=1) >= points.min(axis=0) - voxel), axis=1)
+    sqr, _, _ = igl.point_mesh_squared_distance(points, SV, SF[within])
+    # Off zero, so that no grid point lies on the surface extracted; a blurred value is
+    # about 2/3 of the distance in voxels near the half.
+    scaled = np.clip(np.sqrt(sqr) / voxel, 1e-6, 1.5) * (2.0 / 3.0)
+    n_air = int(meets.sum())
+    field[tuple(idx[:n_air].T)] = -scaled[:n_air]
+    field[tuple(idx[n_air:].T)] = scaled[n_air:]

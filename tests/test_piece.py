@@ -5,7 +5,7 @@ from scipy.sparse.csgraph import connected_components
 from vessels import remove_ball, vase_mesh
 
 from core.meshutil import is_watertight, occupancy, signed_volume
-from core.piece import missing_piece
+from core.piece import missing_piece, piece_voxel
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +38,20 @@ def test_piece_is_watertight_and_fills_the_hole(broken_vase):
     assert np.linalg.norm(PV - centre, axis=1).max() < radius + 0.01 * diag
     truth = removed_volume(V, F, centre, radius)
     assert 0.7 * truth < signed_volume(PV, PF) < 1.05 * truth
+
+
+def test_the_piece_follows_the_solid_where_it_meets_air(broken_vase):
+    """Away from the break (where the clearance is) the piece's surface is the vase's own,
+    not a blurred voxel surface inside it (that one stood a tenth of a voxel off at the
+    median and a quarter at the 90th percentile)."""
+    V, F, BV, BF = broken_vase[:4]
+    PV, PF = missing_piece(V, F, BV, BF)
+    assert is_watertight(PF)
+    voxel = piece_voxel(V, F)
+    away = np.sqrt(igl.point_mesh_squared_distance(PV, BV, BF)[0]) > 2 * voxel
+    assert away.sum() > 0.3 * len(PV)
+    off = np.sqrt(igl.point_mesh_squared_distance(PV[away], V, F)[0])
+    assert np.median(off) < 0.01 * voxel and np.percentile(off, 90) < 0.05 * voxel
 
 
 def test_nothing_missing_gives_an_empty_piece(broken_vase):
