@@ -266,6 +266,42 @@ def winding_number(V, F, points):
                                    np.ascontiguousarray(points, dtype=float))
 
 
+def distance_within(V, F, points, reach):
+    """Distance of each point to the mesh (V, F), measured up to `reach`.
+
+    Only the triangles whose box comes within `reach` of the points' box are
+    searched (a grid about a break reads a small part of the vessel); a point
+    farther than `reach` from every triangle gets `reach`.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    points : (p, 3) float
+    reach : float
+
+    Returns
+    -------
+    (p,) float
+        At most `reach`.
+    """
+    import igl  # here, not at the top: the Blender layer uses the numpy-only helpers
+
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    distance = np.full(len(points), float(reach))
+    if len(points) == 0 or len(F) == 0:
+        return distance
+    corners = np.asarray(V, dtype=float)[np.asarray(F)]
+    within = np.all((corners.min(axis=1) <= points.max(axis=0) + reach)
+                    & (corners.max(axis=1) >= points.min(axis=0) - reach), axis=1)
+    if within.any():
+        sqr, _, _ = igl.point_mesh_squared_distance(
+            points, np.asarray(V, dtype=float), np.ascontiguousarray(np.asarray(F)[within],
+                                                                     dtype=np.int64))
+        distance = np.minimum(np.sqrt(sqr), reach)
+    return distance
+
+
 def longest_edges_squared(V, F):
     """(m,) squared length of the longest edge of each triangle of (V, F).
 

@@ -21,7 +21,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .meshutil import bounding_box_diagonal, is_watertight, occupancy, signed_volume
+from .meshutil import (
+    bounding_box_diagonal,
+    distance_within,
+    is_watertight,
+    occupancy,
+    signed_volume,
+)
 from .progress import report
 from .validate import validated_mesh
 
@@ -318,15 +324,10 @@ def _follow_solid(field, piece, air, corner, voxel, solid):
     idx = np.vstack([np.argwhere(meets), np.argwhere(inner)])
     if len(idx) == 0:
         return
-    points = corner + idx * voxel
-    SV, SF = solid
-    corners = SV[SF]
-    within = np.all((corners.min(axis=1) <= points.max(axis=0) + voxel)
-                    & (corners.max(axis=1) >= points.min(axis=0) - voxel), axis=1)
-    sqr, _, _ = igl.point_mesh_squared_distance(points, SV, SF[within])
     # Off zero, so that no grid point lies on the surface extracted; a blurred value is
     # about 2/3 of the distance in voxels near the half.
-    scaled = np.clip(np.sqrt(sqr) / voxel, 1e-6, 1.5) * (2.0 / 3.0)
+    distance = distance_within(*solid, corner + idx * voxel, 1.5 * voxel)
+    scaled = np.maximum(distance / voxel, 1e-6) * (2.0 / 3.0)
     n_air = int(meets.sum())
     field[tuple(idx[:n_air].T)] = -scaled[:n_air]
     field[tuple(idx[n_air:].T)] = scaled[n_air:]

@@ -28,6 +28,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from .meshutil import (
+    distance_within,
     is_watertight,
     longest_edges_squared,
     occupancy,
@@ -71,20 +72,9 @@ def _surface(occupied, axes, voxel, surface=None):
         beside = occupied ^ ndimage.binary_erosion(occupied, border_value=1)
         beside |= ~occupied & ndimage.binary_dilation(occupied)
         origin = np.array([a[0] for a in axes])
-        points = origin + np.argwhere(beside) * voxel
-        # Only the triangles within reach of those points: on the boolean route the grid
-        # spans the fill, a small part of the vessel.
-        SV, SF = surface
-        corners = SV[SF]
-        within = np.zeros(len(SF), dtype=bool)
-        if len(points):
-            within = np.all((corners.min(axis=1) <= points.max(axis=0) + clip)
-                            & (corners.max(axis=1) >= points.min(axis=0) - clip), axis=1)
-        distance = np.full(len(points), clip)
-        if within.any():
-            sqr, _, _ = igl.point_mesh_squared_distance(points, SV, SF[within])
-            # Off zero, so that no grid point lies on the surface extracted.
-            distance = np.clip(np.sqrt(sqr), 1e-6 * voxel, clip)
+        distance = distance_within(*surface, origin + np.argwhere(beside) * voxel, clip)
+        # Off zero, so that no grid point lies on the surface extracted.
+        distance = np.maximum(distance, 1e-6 * voxel)
         field[beside] = np.where(occupied[beside], distance, -distance)
     counts = occupied.shape
     Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")

@@ -7,6 +7,7 @@ from core.meshutil import (
     boundary_edge_faces,
     boundary_or_crease_edge_faces,
     bounding_box_diagonal,
+    distance_within,
     foot_on_line,
     frame_from_direction,
     is_watertight,
@@ -210,3 +211,18 @@ def test_winding_number_is_one_inside_a_closed_mesh_zero_outside_and_zero_withou
     points = np.array([centre, centre + 2.0 * (V.max(axis=0) - V.min(axis=0))])
     assert np.allclose(winding_number(V, F, points), [1.0, 0.0], atol=1e-2)
     assert np.array_equal(winding_number(V, F[:0], points), np.zeros(2))
+
+
+def test_distance_within_is_the_distance_to_the_mesh_up_to_the_reach():
+    V, F = sphere_mesh(3)
+    rng = np.random.default_rng(0)
+    directions = rng.normal(size=(500, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    radii = rng.uniform(0.5, 1.5, 500)
+    points = directions * radii[:, None]
+    exact = np.sqrt(igl.point_mesh_squared_distance(points, V, F)[0])
+    np.testing.assert_allclose(distance_within(V, F, points, 0.2), np.minimum(exact, 0.2))
+    # Points far from every triangle, and no points at all.
+    far = distance_within(V, F, np.array([[5.0, 0.0, 0.0]]), 0.3)
+    assert far.tolist() == [0.3]
+    assert distance_within(V, F, np.zeros((0, 3)), 0.3).shape == (0,)
