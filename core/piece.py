@@ -11,7 +11,8 @@ an open surface anyway, so the difference is taken on a voxel grid:
   thin slivers left along the original's surface where the two do not match
   exactly, and components below a minimum volume are dropped;
 - marching cubes of the (lightly blurred) occupancy, padded with empty
-  voxels, gives a closed surface.
+  voxels, gives a closed surface; where the piece meets air the field is
+  the signed distance to the completed solid, so those faces lie on its.
 """
 
 from __future__ import annotations

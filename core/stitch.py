@@ -3,8 +3,9 @@
 Three routes, chosen by the input:
 
 - **boolean** (the input is a closed, manifold solid, e.g. a scan with its
-  fracture faces): the part the fill adds is voxelised with a one-voxel
-  overlap into the original, and joined to it by an exact boolean union
+  fracture faces): the part the fill adds is voxelised with a two-voxel
+  overlap into the original, its surface placed on the fill's by the signed
+  distance to it, and joined to the original by an exact boolean union
   (manifold3d). The original's surface is kept exactly wherever it exists;
   the missing piece is then the exact difference stitched minus original,
   with no clearance step along the break.
@@ -16,8 +17,8 @@ Three routes, chosen by the input:
   as they are and named in the notes.
 - **voxel** (the input is not edge-manifold): the inside of original plus
   fill (winding number above one half) is sampled on a voxel grid and its
-  surface extracted by marching cubes: a closed, manifold surface at the
-  voxel's resolution.
+  surface extracted by marching cubes of the signed distance to them: a
+  closed, manifold surface on theirs, with the voxel's resolution.
 """
 
 from __future__ import annotations
