@@ -16,7 +16,12 @@ pot breaks, each case seeded:
   by an exact boolean (`fracture_pot`), leaving a closed broken solid with
   its break faces, as a real broken pot is scanned;
 - "fractured worn": the same fracture with its break edges then worn round
-  (`wear_breaks`), as an old sherd's are: no crease tells the break.
+  (`wear_breaks`), as an old sherd's are: no crease tells the break. The wear
+  goes by edge rings, which on these coarse scans (edges longer than the wall
+  is thick) moves vertices by several wall thicknesses;
+- "fractured worn, 0.4 wall": the same wear with no vertex moved more than
+  0.4 of the wall's thickness (`solid_thickness`), about as deep as the
+  worn generated pots of `completion.py` are worn (0.34-0.49 of their wall).
 
 The axis and support are those `core.detect.detect_axis` finds on the
 broken scan, as a restorer would run it; the repair then runs in every mode
@@ -56,6 +61,7 @@ from benchmarks.completion import (  # noqa: E402
 )
 from benchmarks.real_scans import DATA, load_index, load_scan  # noqa: E402
 from core.completion import CompletionReference  # noqa: E402
+from core.piece import solid_thickness  # noqa: E402
 from core.repair import MODES  # noqa: E402
 from core.stitch import is_closed_manifold  # noqa: E402
 from core.validate import validate_mesh  # noqa: E402
@@ -66,6 +72,9 @@ from devtools.synthetic import (  # noqa: E402
     fracture_pot,
     wear_breaks,
 )
+
+# How deep the bounded wear goes, as a share of the wall's thickness.
+WEAR_DEPTH = 0.4
 
 # name: (description, damage(scan, seed) -> broken scan). Heights are fractions of the
 # scan's height along its reference axis, which points from the foot to the rim on
@@ -83,6 +92,10 @@ DAMAGE = {
     # Last, so that the other damages keep their seeds.
     "fractured worn": ("closed scans: as fractured, the break edges then worn round",
                        lambda scan, seed: wear_breaks(fracture_pot(scan, 1, 0.12, rng=seed))),
+    "fractured worn, 0.4 wall": (
+        "closed scans: as fractured worn, no vertex moved more than 0.4 of the wall",
+        lambda scan, seed: wear_breaks(fracture_pot(scan, 1, 0.12, rng=seed),
+                                       depth=WEAR_DEPTH * solid_thickness(scan.V, scan.F))),
 }
 
 # The default subset: every kind of vessel, closed and not (see the README of the data).

@@ -992,14 +992,19 @@ def fracture_pot(pot, fragments=1, size=0.15, rng=None, min_part=0.01):
                source=np.where(on_intact, pot.source[nearest], -1))
 
 
-def wear_breaks(pot, passes=10, rings=3):
+def wear_breaks(pot, passes=10, rings=3, depth=None):
     """Round the break edges of a fractured pot, as weathering rounds a sherd's.
 
     A fresh break (`fracture_pot`) meets the wall at a sharp crease; an old
     sherd's is worn round. Vertices within `rings` edge rings of the break
     faces' vertices (``source < 0``) are moved `passes` times half way to the
     mean of their neighbours (uniform Laplacian smoothing); the rest of the
-    surface and the mesh's connectivity stay as they are.
+    surface and the mesh's connectivity stay as they are. Smoothing by edge
+    rings wears a coarse mesh much deeper than a fine one (on a scan whose
+    edges are longer than its wall is thick, by several wall thicknesses):
+    `depth`, a length, bounds how far any vertex moves and keeps the wear
+    within twice that of the break, so that it is about the same on any
+    triangulation.
 
     Parameters
     ----------
@@ -1009,6 +1014,9 @@ def wear_breaks(pot, passes=10, rings=3):
         Smoothing passes.
     rings : int
         How many edge rings around the break vertices are smoothed.
+    depth : float, optional
+        Largest displacement of a vertex; only vertices within twice it of a
+        break vertex move (default: no bound).
 
     Returns
     -------
@@ -1018,10 +1026,17 @@ def wear_breaks(pot, passes=10, rings=3):
     near = pot.source < 0
     for _ in range(rings):
         near = near | (A @ near.astype(float) > 0)
+    if depth is not None:
+        # Weathering rounds the edge within about its depth of the break.
+        near &= cKDTree(pot.V[pot.source < 0]).query(pot.V)[0] <= 2.0 * depth
     degree = np.maximum(np.asarray(A.sum(axis=1)).ravel(), 1.0)
     V = pot.V.copy()
     for _ in range(passes):
         V[near] = 0.5 * V[near] + 0.5 * (A @ V)[near] / degree[near, None]
+    if depth is not None:
+        moved = V - pot.V
+        length = np.linalg.norm(moved, axis=1)
+        V = pot.V + moved * np.minimum(1.0, depth / np.maximum(length, 1e-300))[:, None]
     return Pot(V=V, F=pot.F.copy(), axis=pot.axis, handle=pot.handle.copy(),
                name=f"{pot.name}, breaks worn", source=pot.source.copy())
 

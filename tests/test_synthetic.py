@@ -398,3 +398,22 @@ def test_worn_breaks_lose_their_creases_and_nothing_else_moves():
     assert len(igl.boundary_facets(worn.F)[0]) == 0
     assert 0.97 * signed_volume(broken.V, broken.F) < signed_volume(worn.V, worn.F) \
         < signed_volume(broken.V, broken.F)
+
+
+def test_worn_breaks_bounded_by_a_depth_move_no_vertex_farther():
+    pot = make_pot("jar", rng=4, n_vertices=6000)
+    broken = fracture_pot(pot, fragments=1, size=0.15, rng=5)
+    free = np.linalg.norm(wear_breaks(broken).V - broken.V, axis=1)
+    depth = 0.5 * free.max()
+    bounded = np.linalg.norm(wear_breaks(broken, depth=depth).V - broken.V, axis=1)
+    assert bounded.max() <= depth * (1 + 1e-12)
+    # Only vertices within twice the depth of the break move.
+    from_break = cKDTree(broken.V[broken.source < 0]).query(broken.V)[0]
+    assert bounded.any() and not (bounded[from_break > 2 * depth] > 0).any()
+    # The break's creases are still worn round, the volume lost is less.
+    worn = wear_breaks(broken, depth=depth)
+    creased = [boundary_or_crease_edge_faces(p.V, p.F, 60).any(axis=1).sum()
+               for p in (broken, worn)]
+    assert creased[1] < 0.6 * creased[0]
+    assert signed_volume(wear_breaks(broken).V, broken.F) < signed_volume(worn.V, worn.F) \
+        < signed_volume(broken.V, broken.F)
