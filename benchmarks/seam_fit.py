@@ -50,6 +50,11 @@ def load_rows(paths):
     return rows
 
 
+def _measure_name(measure):
+    """How a row key of E ("e", "e_stitched") reads in a header."""
+    return "E stitched" if measure == "e_stitched" else "E"
+
+
 def table(on, off, modes=MODES, measure="e", labels=("off", "on")):
     """The Markdown lines: one row per (source, damage) present in both sets.
 
@@ -57,7 +62,7 @@ def table(on, off, modes=MODES, measure="e", labels=("off", "on")):
     stitched mesh); `labels` name the two sets in the headers.
     """
     shared = sorted(set(on) & set(off))
-    name = "E stitched" if measure == "e_stitched" else "E"
+    name = _measure_name(measure)
     pair = " / ".join(labels)
     groups = {}
     for key in shared:
@@ -126,7 +131,7 @@ def comparison_text(on, off, modes, heading, moved_by, argv, script, legend="", 
         *lines,
         "",
         f"Summed over the {len(shared)} cases, {moved_by} moved "
-        f"{'E stitched' if measure == 'e_stitched' else 'E'} by "
+        f"{_measure_name(measure)} by "
         + ", ".join(f"{summed[m]:+.3f} ({m})" for m in modes) + ".",
         "",
         "Cases moved by more than 0.005:",

@@ -150,7 +150,9 @@ def _occupancy_grid(V, F, axes, band=3, known=None, band_surface=None):
     near = np.zeros(counts, dtype=bool)
     near[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
     near = ndimage.binary_dilation(near, iterations=band)
-    evaluated = near if known is None else near & ~known
+    # The voxels to read: those `known` does not settle.
+    unknown = np.ones(counts, dtype=bool) if known is None else ~known
+    evaluated = near & unknown
     labels, n_labels = ndimage.label(~near)
     reps = np.zeros((0, 3), dtype=np.int64)
     if n_labels:
@@ -161,7 +163,7 @@ def _occupancy_grid(V, F, axes, band=3, known=None, band_surface=None):
     # is read too; a region whose readings disagree is read voxel by voxel.
     lattice = np.zeros(counts, dtype=bool)
     lattice[::REGION_CHECK, ::REGION_CHECK, ::REGION_CHECK] = True
-    checks = np.argwhere(lattice & (labels > 0) & (True if known is None else ~known))
+    checks = np.argwhere(lattice & (labels > 0) & unknown)
     idx = np.argwhere(evaluated)
     winding = occupancy(V, F, origin + np.vstack([idx, reps, checks]) * voxel)
     inside = np.zeros(counts, dtype=bool)
@@ -177,7 +179,7 @@ def _occupancy_grid(V, F, axes, band=3, known=None, band_surface=None):
     if n_labels:
         inside |= np.r_[False, region_inside & ~mixed[1:]][labels]
     if mixed.any():
-        rest = np.argwhere(mixed[labels] & (True if known is None else ~known))
+        rest = np.argwhere(mixed[labels] & unknown)
         inside[tuple(rest.T)] = occupancy(V, F, origin + rest * voxel)
     return inside, near
 
