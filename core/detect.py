@@ -164,9 +164,12 @@ METHODS = {"default": DEFAULT_SETTINGS, "paper": PAPER_SETTINGS}
 PAPER_PARAMETERS = PAPER_SETTINGS.as_dict()
 DEFAULT_PARAMETERS = DEFAULT_SETTINGS.as_dict()
 
-# Below this median distance of the normal lines from one common point (a
-# fraction of the diagonal) the surface is a sphere and its axis arbitrary.
-SPHERE_SPREAD = 0.01
+# The surface is a sphere, its axis arbitrary, when the normal lines of this share of
+# its area pass within SPHERE_SPREAD of the diagonal of one common point. A median
+# test (half the area within 0.01) refused bowls whose foot, floor and lip sherd,
+# a quarter to a third of their area off the sphere, fix the axis to 0.001 deg.
+SPHERE_SHARE = 0.9
+SPHERE_SPREAD = 0.03
 # An axis farther than this many diagonals from the object's centre is a
 # sign of a nearly flat surface, whose curvature cannot place the axis.
 MAX_AXIS_DISTANCE = 2.0
@@ -441,7 +444,8 @@ class AxisDetector:
 
         source, axis, fit = self._best_candidate(work, candidates, areas, settings, support_args,
                                                  rng, progress, watch)
-        _, sphere_spread = sphere_likeness(work.V, work.normals, areas, scale=work.diag)
+        _, sphere_spread = sphere_likeness(work.V, work.normals, areas, scale=work.diag,
+                                            share=SPHERE_SHARE)
         axis, fit, piece_reason, spread = self._finish(work, axis, fit, settings, support_args,
                                                        rng, watch)
         confidence = confidence_from_consistency(fit.consistency)

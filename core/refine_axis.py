@@ -19,7 +19,7 @@ from scipy.optimize import least_squares
 
 from .axis import Axis
 from .fps import farthest_point_sampling
-from .meshutil import frame_from_direction, weighted_median
+from .meshutil import frame_from_direction, weighted_percentile
 
 MERIDIAN_TOLERANCE_DEG = 10.0
 NORMAL_SMOOTHING = 2
@@ -233,7 +233,7 @@ def _tangents(V, axis):
     return (V - axis.point) @ skew.T
 
 
-def sphere_likeness(V, N, weights, *, scale):
+def sphere_likeness(V, N, weights, *, scale, share=0.5):
     """How nearly all normal lines pass through one point (as on a sphere).
 
     Parameters
@@ -244,15 +244,18 @@ def sphere_likeness(V, N, weights, *, scale):
     weights : (n,) float
     scale : float
         Bounding-box diagonal.
+    share : float
+        In (0, 1]: the share of the weight whose normal lines `spread` bounds.
 
     Returns
     -------
     centre : (3,) float
         The point nearest to all normal lines (weighted least squares).
     spread : float
-        Weighted median distance of the normal lines from `centre`, as a
-        fraction of `scale`: near 0 on a sphere, where every axis through the
-        centre fits and none can be singled out.
+        Distance from `centre` within which the normal lines of `share` of
+        the weight pass (the weighted median for 0.5), as a fraction of
+        `scale`: near 0 on a sphere, where every axis through the centre fits
+        and none can be singled out.
     """
     w = np.asarray(weights, dtype=float)
     # Projector onto the plane normal to each line: |(I - n n^T)(p - c)| is
@@ -265,7 +268,7 @@ def sphere_likeness(V, N, weights, *, scale):
     except np.linalg.LinAlgError:
         return V.mean(axis=0), np.inf
     dist = np.linalg.norm(np.einsum("ijk,ik->ij", P, V - centre), axis=1)
-    return centre, weighted_median(dist, w) / scale
+    return centre, weighted_percentile(dist, w, 100.0 * share) / scale
 
 
 @dataclass

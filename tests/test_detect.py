@@ -1,6 +1,7 @@
 import dataclasses
 import json
 
+import igl
 import numpy as np
 import pytest
 from fuzz_corpus import quad_vase
@@ -19,6 +20,8 @@ from core.detect import (
     resolve_settings,
 )
 from core.progress import Cancelled
+from core.refine_axis import sphere_likeness, vertex_normals
+from devtools import synthetic
 
 
 @pytest.mark.parametrize("keep, seed, kind", [(1.0, 1, "vase"), (0.5, 2, "jar"), (0.5, 3, "bowl"),
@@ -67,6 +70,22 @@ def test_no_axis_without_axial_symmetry(name, mesh):
     assert not result.support_mask.any()
     doc = result.to_json()
     assert doc["axis"] is None and doc["reason"] == result.reason
+
+
+def test_a_bowl_mostly_spherical_keeps_the_axis_its_foot_and_lip_sherd_fix():
+    # A bowl that lost its upper band all round, a quarter of the lip left: over half its
+    # area is two concentric spherical caps, but the foot, floor and lip sherd fix the axis.
+    pot = synthetic.make_pot("bowl", rng=0, n_vertices=8000)
+    broken = synthetic.break_band(pot, 0.62, 1.05, fragment=0.25, rng=1)
+    areas = igl.massmatrix(broken.V, broken.F).diagonal()
+    normals = vertex_normals(broken.V, broken.F)
+    scale = diagonal(broken.V)
+    # Half the area passes within 1 % of the diagonal of one point, not nine tenths.
+    assert sphere_likeness(broken.V, normals, areas, scale=scale)[1] < 0.01
+    assert sphere_likeness(broken.V, normals, areas, scale=scale, share=0.9)[1] > 0.05
+    result = detect_axis(broken.V, broken.F, rng=0)
+    assert result.axis is not None, result.reason
+    assert result.axis.angle_to(broken.axis) < 0.1
 
 
 def test_unreferenced_and_duplicate_vertices_keep_the_input_indexing(half_pot):
