@@ -190,7 +190,7 @@ def doubled_wall(centroids, normals, original_V, original_F, reach, gap):
 
 
 def beyond_intact_end(centroids, original_V, original_F, support, border_reach, min_cos=0.5,
-                      parts=None):
+                      parts=None, breaks=None):
     """Which fill triangles lie in front of an intact part of the input's surface.
 
     The nearest point of the input to each centroid is found. The triangle
@@ -206,7 +206,7 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     hole's edge edge on, not in front. An input without a border (a closed
     scan of a broken pot) has its breaks as surface too, on the support
     like the wall they cut through; its wall turns onto them at creases,
-    which there take the border's place (`break_ends`): a break face lies
+    which there take the border's place (`BreakEnds`): a break face lies
     near its creases, a rounded lip has none. Pinholes do not count as a
     border. Off the support (a spout, a handle's root) the
     surface may be intact or a break's worn edge, so a triangle in front of
@@ -225,19 +225,23 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
         The input's vertices on the symmetric support.
     border_reach : float
         Distance from the open border within which the input's surface is a break
-        (from a crease, on a closed input: `CLOSED_BREAK_REACH` times it, `break_ends`).
+        (from a crease, on a closed input: `CLOSED_BREAK_REACH` times it, `BreakEnds`).
     min_cos : float
         Cosine of the widest angle between the offset and the normal.
     parts : (k,) int, optional
         The connected fill part of each triangle; turns on the test of whole
         parts in front of the surface off the support.
+    breaks : BreakEnds, optional
+        The input's break ends at `border_reach`, found once for several
+        checks (default: found here).
 
     Returns
     -------
     (k,) bool
     """
-    ends, border_reach = break_ends(original_V, original_F, border_reach)
-    if len(ends) == 0:
+    if breaks is None:
+        breaks = BreakEnds(original_V, original_F, border_reach)
+    if len(breaks.edges) == 0:
         return np.zeros(len(centroids), dtype=bool)
     # The pseudonormal (angle-weighted at a vertex, the mean at an edge): a point over a
     # sharp lip's corner lies in front of it, not edge on to the wall below the corner.
@@ -250,7 +254,7 @@ def beyond_intact_end(centroids, original_V, original_F, support, border_reach, 
     length = np.maximum(np.linalg.norm(normals, axis=1), 1e-300)
     in_front = np.einsum("ij,ij->i", offset, normals) / length > min_cos * distance
     intact = np.asarray(support, dtype=bool)[original_F[face]].all(axis=1)
-    away = in_front & ~_near_edges(closest, original_V, ends, border_reach) & (distance > 0)
+    away = in_front & ~breaks.near(closest) & (distance > 0)
     beyond = away & intact
     if parts is not None and len(parts):
         whole = np.bincount(parts, weights=away) == np.bincount(parts)
@@ -263,33 +267,47 @@ def _edges(F, flags):
     return F[:, [[1, 2], [2, 0], [0, 1]]][flags]
 
 
-def break_ends(V, F, reach):
-    """Where the input's wall ends at a break: edges (k, 2) int, and the reach about them.
+class BreakEnds:
+    """Where the input's wall ends at a break: found once, asked of many points.
 
     An open input shows its breaks by its border (`break_border_edges`),
     within `reach` of it. A closed one (pinholes aside) shows them as
     surface, onto which its wall turns at creases (`BREAK_CREASE_ANGLE`; a
     pinhole's edges are no crease): every point of a break face lies within
-    `CLOSED_BREAK_REACH` times `reach` of them.
+    `CLOSED_BREAK_REACH` times `reach` of them. An auto repair asks this of
+    its input three times (the two fills' checks and the seam fit); on a
+    dense closed scan the crease search is the costly part.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+        The input, outward-oriented.
+    reach : float
+        Distance from the open border within which the input's surface is a
+        break (the wall thickness).
+
+    Attributes
+    ----------
+    edges : (k, 2) int
+        The border edges, or on a closed input the creased ones; none where
+        the input shows no break.
+    reach : float
+        The reach about them: `reach`, or `CLOSED_BREAK_REACH` times it.
     """
-    ends = break_border_edges(V, F, reach)
-    if len(ends):
-        return ends, reach
-    F = np.asarray(F, dtype=np.int64)
-    creased = (boundary_or_crease_edge_faces(V, F, BREAK_CREASE_ANGLE)
-               & ~boundary_edge_faces(F, len(V)))
-    return _edges(F, creased), CLOSED_BREAK_REACH * reach
 
+    def __init__(self, V, F, reach):
+        self.V = np.asarray(V, dtype=float)
+        F = np.asarray(F, dtype=np.int64)
+        self.edges, self.reach = break_border_edges(self.V, F, reach), reach
+        if not len(self.edges):
+            creased = (boundary_or_crease_edge_faces(self.V, F, BREAK_CREASE_ANGLE)
+                       & ~boundary_edge_faces(F, len(self.V)))
+            self.edges, self.reach = _edges(F, creased), CLOSED_BREAK_REACH * reach
 
-def near_break(points, V, F, reach):
-    """Which points (k, 3) lie where the input's wall ends at a break (`break_ends`): (k,) bool.
-
-    Within `reach` of the input's open border, or on a closed input within
-    `CLOSED_BREAK_REACH` times it of a crease; none where the input shows no
-    break.
-    """
-    ends, reach = break_ends(V, F, reach)
-    return _near_edges(points, V, ends, reach)
+    def near(self, points):
+        """Which points (k, 3) lie where the wall ends at a break: (k,) bool."""
+        return _near_edges(points, self.V, self.edges, self.reach)
 
 
 def _near_edges(points, V, edges, reach):
@@ -403,7 +421,7 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
 
 
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
-               edge=None, covered=None, support=None):
+               edge=None, covered=None, support=None, breaks=None):
     """Which fill triangles contradict the input: the never-worse check.
 
     A fill triangle fails when its centroid
@@ -448,6 +466,9 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     support : (n,) bool, optional
         The original's vertices on the symmetric support; turns on the
         intact-end test.
+    breaks : BreakEnds, optional
+        The original's break ends at the wall thickness this check uses (the
+        profile's, else twice `edge`), found once for several checks.
 
     Returns
     -------
@@ -494,7 +515,8 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
     if support is not None:
         beyond = np.zeros(len(keep), dtype=bool)
         beyond[keep] = beyond_intact_end(centroids[keep], original_V, original_F, support,
-                                         thickness, parts=igl.facet_components(fill_F[keep])[1])
+                                         thickness, parts=igl.facet_components(fill_F[keep])[1],
+                                         breaks=breaks)
         counts["beyond intact end"] = int(beyond.sum())
         keep &= ~beyond
     if others is not None and len(others[1]):

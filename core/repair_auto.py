@@ -22,7 +22,7 @@ import igl
 import numpy as np
 
 from .axis import Axis
-from .fill_check import check_fill, describe_failures, drop_small_parts
+from .fill_check import BreakEnds, check_fill, describe_failures, drop_small_parts
 from .meshutil import bounding_box_diagonal, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
@@ -135,8 +135,10 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
 
     t = time.perf_counter()
     report(progress, 0.75, "auto repair: checking the copies")
+    # Where the input's wall ends, at the thickness both checks and the seam fit use.
+    breaks = BreakEnds(OV, OF, profile.wall_thickness if profile is not None else 2.0 * edge)
     keep, counts = check_fill(rotated.fill_V, rotated.fill_F, OV, OF, axis, profile, edge=edge,
-                              support=on_clean)
+                              support=on_clean, breaks=breaks)
     RV, RF = drop_small_parts(rotated.fill_V, rotated.fill_F, keep)
     note = describe_failures(counts, "copy")
     if note:
@@ -156,10 +158,11 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         if settings.fit_to_surface:
             SV, _, _ = fit_fill_to_input(SV, SF, uncovered, covered_V, covered_F,
                                          settings.fill_tolerance * diag, profile.wall_thickness,
-                                         breaks=(OV, OF))
+                                         breaks=breaks)
         PV, PF, _ = submesh(SV, SF, uncovered)
         keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
-                                  covered=settings.fill_tolerance * diag, support=on_clean)
+                                  covered=settings.fill_tolerance * diag, support=on_clean,
+                                  breaks=breaks)
         PV, PF = drop_small_parts(PV, PF, keep)
         note = describe_failures(counts, "profile")
         if note:

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 from scipy.spatial import cKDTree
 
-from .fill_check import near_break
+from .fill_check import BreakEnds
 
 # Edge lengths of the revolved solid beyond the break's reach and the fill's tolerance
 # within which its vertices around the fill measure offsets.
@@ -127,10 +127,10 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
         Offsets larger than this are not measured (the fill's tolerance).
     break_reach : float
         Input surface this near where its wall ends at a break (the wall
-        thickness: `core.fill_check.near_break`) measures nothing.
-    breaks : tuple of (r, 3) float and (s, 3) int, optional
-        The mesh whose breaks those are (default: the original; the input
-        alone where the original is the input with copies beside it).
+        thickness: `core.fill_check.BreakEnds`) measures nothing.
+    breaks : core.fill_check.BreakEnds, optional
+        Those break ends, found at `break_reach` (default: the original's; the
+        input's alone where the original is the input with copies beside it).
 
     Returns
     -------
@@ -161,8 +161,9 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
     ring = np.flatnonzero(around[used])
     measured, offset, closest = surface_offsets(RV[ring], normals[ring], original_V, original_F,
                                                 reach)
-    BV, BF = breaks if breaks is not None else (original_V, original_F)
-    measured[measured] = ~near_break(closest[measured], BV, BF, break_reach)
+    if breaks is None:
+        breaks = BreakEnds(original_V, original_F, break_reach)
+    measured[measured] = ~breaks.near(closest[measured])
     at = ring[measured]
     field = harmonic_offsets(RV, RF, at, offset[measured, None] * normals[at])
     moved = V.copy()

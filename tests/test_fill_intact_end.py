@@ -15,8 +15,9 @@ from scipy.spatial import cKDTree
 
 from core.axis import Axis
 from core.completion import completion_score
-from core.fill_check import beyond_intact_end
+from core.fill_check import BreakEnds, beyond_intact_end
 from core.meshutil import submesh
+from core.piece import solid_thickness
 from core.repair import Repairer
 from core.repair_revolve import revolve_profile
 from core.support import symmetric_support
@@ -139,6 +140,31 @@ def test_a_pinhole_is_no_break_but_a_lost_cap_is():
     # A cap lost at the top is a break: the wall away from it is intact.
     capped = F[V[F].mean(axis=1)[:, 2] < 0.8]
     assert beyond_intact_end(in_front, V, capped, support, 0.2).all()
+
+
+def test_break_ends_of_an_open_and_of_a_closed_input():
+    V, F = sphere_mesh(3)
+    # Open: the lost cap's border, at the reach given.
+    capped = F[V[F].mean(axis=1)[:, 2] < 0.8]
+    open_ends = BreakEnds(V, capped, 0.2)
+    assert len(open_ends.edges) and open_ends.reach == 0.2
+    assert np.all(V[open_ends.edges][..., 2] > 0.5)
+    assert open_ends.near(np.array([[0.0, 0.5, 0.75], [0.0, 0.0, -1.0]])).tolist() == [True, False]
+    # Closed, with a pinhole: no border, no crease (a sphere turns nowhere): no break.
+    pinhole = np.delete(F, np.argmax(V[F].mean(axis=1)[:, 2]), axis=0)
+    assert len(BreakEnds(V, pinhole, 0.2).edges) == 0
+    # Closed and broken: the creases where the wall turns onto the break, 3 times the reach.
+    pot = fracture_pot(make_pot("jar", n_vertices=4000, rng=0), 1, 0.2, rng=0)
+    wall = solid_thickness(pot.V, pot.F)
+    ends = BreakEnds(pot.V, pot.F, wall)
+    assert len(ends.edges) and ends.reach == pytest.approx(3.0 * wall)
+    assert ends.near(pot.V[pot.source < 0]).all()
+    assert not ends.near(pot.V[pot.source >= 0]).all()
+    # Found once and passed on, the check answers as it does finding them itself.
+    points = pot.V[::7] + 0.5 * wall
+    support = np.ones(len(pot.V), dtype=bool)
+    assert np.array_equal(beyond_intact_end(points, pot.V, pot.F, support, wall, breaks=ends),
+                          beyond_intact_end(points, pot.V, pot.F, support, wall))
 
 
 def test_a_part_wholly_in_front_of_the_surface_off_the_support_is_beyond_it():
