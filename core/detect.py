@@ -322,13 +322,15 @@ class _Surface:
                 self.V, self.F, lam=lam, measure=measure, threshold=threshold)
         return self._support[key]
 
-    def support(self, axis, *, lam, measure, threshold):
+    def support(self, axis, *, lam, measure, threshold, extended=True):
         # The refinement's last support is asked for again (piece check, the
         # result): on a dense mesh each evaluation is several passes over it.
-        key = (lam, measure, threshold, *axis.direction, *axis.point)
+        # The refinement weighs the support without the wall seen over less than
+        # half the circle (`core.support`); the result is the extended one.
+        key = (lam, measure, threshold, extended, *axis.direction, *axis.point)
         if self._last_support is None or self._last_support[0] != key:
             helper = self.support_helper(lam=lam, measure=measure, threshold=threshold)
-            self._last_support = (key, helper(axis))
+            self._last_support = (key, helper(axis, extended=extended))
         return self._last_support[1]
 
     @property
@@ -610,7 +612,7 @@ class AxisDetector:
         areas = surface.support_helper(**support_args).weights
         start = axis
         for _ in range(rounds):
-            s = surface.support(axis, **support_args)
+            s = surface.support(axis, **support_args, extended=False)
             new = refine_axis(V, surface.normals, axis, s.values * s.mask * areas,
                               scale=diag, rng=rng).anchored(centre)
             settled = new.angle_to(axis) < 0.01 and new.offset_to(axis, centre) < 1e-4 * diag
@@ -634,7 +636,7 @@ class AxisDetector:
         for a surface spanning half a turn or more, whose axis is well fixed).
         """
         full = self.full
-        s = full.support(axis, **support_args)
+        s = full.support(axis, **support_args, extended=False)
         if angular_extent(full.V, axis, s.mask, full.F) >= PIECE_EXTENT:
             return axis, fit, None, None
         areas = full.support_helper(**support_args).weights

@@ -1,6 +1,8 @@
+import igl
 import numpy as np
 import pytest
 from helpers import broken_pot
+from scipy.spatial import cKDTree
 
 from core.axis import Axis
 from core.support import SymmetricSupport, symmetric_support
@@ -55,3 +57,57 @@ def test_point_cloud_input_and_bad_arguments(full_pot):
         symmetric_support(full_pot.V, full_pot.axis, measure="area")
     with pytest.raises(ValueError):
         symmetric_support(full_pot.V, full_pot.axis, lam=2)
+
+
+def test_wall_left_at_a_sixth_of_the_circle_is_support_and_the_handle_is_not():
+    # A jar whose upper half survives only over 60 degrees (a shoulder three chunks left):
+    # a repair may copy that wall, so it is support; the handle, a few degrees of its
+    # circles, is not. Without the extension (the axis refinement's) the wall is left out.
+    pot = synthetic.make_pot("jar", rng=3, n_vertices=8000, handles=1)
+    local = pot.V - pot.axis.point
+    height = local[:, 1] / np.ptp(local[:, 1])
+    angle = np.degrees(np.arctan2(local[:, 2], local[:, 0]))
+    V, F, handle = _faces_on(pot, (height < 0.5) | ((angle > 0) & (angle < 60)))
+    kept = synthetic.Pot(V=V, F=F, axis=pot.axis, handle=handle, name="jar, upper half at 60 deg")
+    upper_wall = (kept.V[:, 1] - pot.axis.point[1] > 0.6 * np.ptp(local[:, 1])) & ~kept.handle
+    # Away from where the surface ends (the cut, the rim): within two lambdas of it a few
+    # vertices would be a section part's ragged end, not wall.
+    border = np.unique(igl.boundary_facets(kept.F)[0])
+    diag = np.linalg.norm(np.ptp(kept.V, axis=0))
+    to_border = cKDTree(kept.V[border]).query(kept.V)[0]
+    away = to_border > 0.03 * diag
+    helper = SymmetricSupport(kept.V, kept.F)
+    support = helper(kept.axis)
+    assert (upper_wall & away).sum() > 50 and kept.handle.any()
+    assert support.mask[upper_wall & away].mean() > 0.9
+    assert support.wall[upper_wall & away].mean() > 0.9
+    assert not support.wall[to_border < 0.015 * diag].any()
+    assert not support.wall[height_below(kept, 0.4)].any()
+    assert support.mask[kept.handle].mean() < 0.1
+    assert np.array_equal(support.mask, support.values >= support.threshold)
+    strict = helper(kept.axis, extended=False)
+    assert strict.mask[upper_wall].mean() < 0.1 and not strict.wall.any()
+    assert np.array_equal(strict.mask, support.mask & ~support.wall)
+    # Without faces there are no patches to tell wall from a break's edge: not extended.
+    assert not symmetric_support(kept.V, kept.axis).wall.any()
+
+
+def test_a_few_vertices_along_a_break_are_no_wall_patch():
+    # The bottle that lost its neck with a lip sherd left: only 9 vertices along the
+    # breaks' edges score over an eighth of their circle, too few to be a patch of wall.
+    intact = synthetic.make_pot("bottle", rng=3, n_vertices=6000)
+    broken = synthetic.break_band(intact, rng=4, low=0.62, high=1.01, fragment=0.25)
+    support = symmetric_support(broken.V, broken.axis, F=broken.F)
+    assert not support.wall.any()
+
+
+def height_below(pot, share):
+    local = pot.V[:, 1] - pot.V[:, 1].min()
+    return local < share * np.ptp(local)
+
+
+def _faces_on(pot, keep_vertex):
+    """(V, F, handle) of the faces of `pot` whose three vertices are kept, re-indexed."""
+    F = pot.F[keep_vertex[pot.F].all(axis=1)]
+    used, F = np.unique(F, return_inverse=True)
+    return pot.V[used], F.reshape(-1, 3), pot.handle[used]
