@@ -23,8 +23,8 @@ from .axis import frame_from_axis
 from .meshutil import (
     boundary_edge_faces,
     boundary_or_crease_edge_faces,
+    edge_samples,
     occupancy,
-    ragged_ranges,
     submesh,
     winding_number,
 )
@@ -316,7 +316,7 @@ def _near_edges(points, V, edges, reach):
         return np.zeros(len(points), dtype=bool)
     # Edges sampled at a tenth of the reach: a point within the reach of an edge is
     # within about 1.05 times it of a sample.
-    samples = _edge_samples(V[edges[:, 0]], V[edges[:, 1]], 0.1 * reach)
+    samples = edge_samples(V[edges[:, 0]], V[edges[:, 1]], 0.1 * reach)
     distance, _ = cKDTree(samples).query(points, distance_upper_bound=1.05 * reach)
     return np.isfinite(distance)
 
@@ -337,15 +337,6 @@ def break_border_edges(V, F, reach):
     length = np.linalg.norm(V[ends[:, 0]] - V[ends[:, 1]], axis=1)
     loop_length = np.bincount(loop[ends[:, 0]], weights=length)
     return ends[loop_length[loop[ends[:, 0]]] >= 2.0 * np.pi * reach]
-
-
-def _edge_samples(A, B, step):
-    """Points along the segments A[i] B[i] (k, 3), at most `step` apart, ends included."""
-    length = np.linalg.norm(B - A, axis=1)
-    count = np.maximum(np.ceil(length / max(step, 1e-300)).astype(np.int64), 1)
-    which, local = ragged_ranges(count + 1)
-    t = local / count[which]
-    return A[which] + t[:, None] * (B[which] - A[which])
 
 
 def _box_grid(lo, hi, n_points):

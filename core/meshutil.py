@@ -386,6 +386,26 @@ def ragged_ranges(counts):
     return run, local
 
 
+def edge_samples(A, B, step):
+    """Points along the segments A[i] B[i] (k, 3), at most `step` apart, ends included.
+
+    Parameters
+    ----------
+    A, B : (k, 3) float
+        The segments' ends.
+    step : float
+
+    Returns
+    -------
+    (p, 3) float
+    """
+    length = np.linalg.norm(B - A, axis=1)
+    count = np.maximum(np.ceil(length / max(step, 1e-300)).astype(np.int64), 1)
+    which, local = ragged_ranges(count + 1)
+    t = local / count[which]
+    return A[which] + t[:, None] * (B[which] - A[which])
+
+
 def boundary_edge_faces(F, n):
     """Which edges of each face lie on the mesh boundary.
 

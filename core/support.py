@@ -47,7 +47,7 @@ from .axis import Axis, frame_from_axis
 from .frame import UnitFrame
 from .meshutil import (
     boundary_or_crease_edge_faces,
-    ragged_ranges,
+    edge_samples,
     vertex_areas,
     weighted_percentile,
 )
@@ -220,11 +220,8 @@ class SymmetricSupport:
             # point within the reach of an edge is within 1.25 times it of one of them.
             ends = self.F[:, [[1, 2], [2, 0], [0, 1]]][
                 boundary_or_crease_edge_faces(self.V, self.F, WALL_CREASE_ANGLE)]
-            A, B = self.V[ends[:, 0]], self.V[ends[:, 1]]
-            step = 0.5 * WALL_BORDER_REACH * self.lam
-            count = np.maximum(np.ceil(np.linalg.norm(B - A, axis=1) / step), 1).astype(np.int64)
-            which, place = ragged_ranges(count + 1)
-            samples = A[which] + (place / count[which])[:, None] * (B - A)[which]
+            samples = edge_samples(self.V[ends[:, 0]], self.V[ends[:, 1]],
+                                   0.5 * WALL_BORDER_REACH * self.lam)
             self._ends = cKDTree(samples) if len(samples) else None
             self._ends_found = True
         if self._ends is None:
