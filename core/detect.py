@@ -313,7 +313,6 @@ class _Surface:
         self.normals = vertex_normals(V, F)
         check_finite("vertex normals", normals=self.normals)
         self._support = {}
-        self._last_support = None
 
     def support_helper(self, *, lam, measure, threshold):
         key = (lam, measure, threshold)
@@ -323,15 +322,12 @@ class _Surface:
         return self._support[key]
 
     def support(self, axis, *, lam, measure, threshold, extended=True):
-        # The refinement's last support is asked for again (piece check, the
-        # result): on a dense mesh each evaluation is several passes over it.
         # The refinement weighs the support without the wall seen over less than
-        # half the circle (`core.support`); the result is the extended one.
-        key = (lam, measure, threshold, extended, *axis.direction, *axis.point)
-        if self._last_support is None or self._last_support[0] != key:
-            helper = self.support_helper(lam=lam, measure=measure, threshold=threshold)
-            self._last_support = (key, helper(axis, extended=extended))
-        return self._last_support[1]
+        # half the circle (`core.support`); the result is the extended one. The
+        # helper keeps the last axis's coverage, so the refinement's last support
+        # asked for again (piece check, the result) makes no new pass over the mesh.
+        helper = self.support_helper(lam=lam, measure=measure, threshold=threshold)
+        return helper(axis, extended=extended)
 
     @property
     def bbox_centre(self):
