@@ -151,6 +151,17 @@ def on_off_parser(doc, switch, result):
     return parser
 
 
+def before_after_parser(doc, result):
+    """The command line of a change's comparison: --before and --after rows, --out."""
+    parser = argparse.ArgumentParser(description=doc.split("\n")[0])
+    parser.add_argument("--before", type=Path, nargs="+", required=True,
+                        help="rows made by the code before")
+    parser.add_argument("--after", type=Path, nargs="+", required=True,
+                        help="rows of the same cases made by the code after")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / result)
+    return parser
+
+
 def main(argv=None):
     args = on_off_parser(__doc__, "--fit-to-surface", "seam_fit.md").parse_args(argv)
     text = comparison_text(load_rows(args.on), load_rows(args.off), MODES,

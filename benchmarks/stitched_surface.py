@@ -20,7 +20,6 @@ Run from the repository root::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -28,19 +27,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import write_result  # noqa: E402
-from benchmarks.seam_fit import comparison_text, load_rows  # noqa: E402
+from benchmarks.seam_fit import before_after_parser, comparison_text, load_rows  # noqa: E402
 from core.repair import MODES  # noqa: E402
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--before", type=Path, nargs="+", required=True,
-                        help="rows made by the code before")
-    parser.add_argument("--after", type=Path, nargs="+", required=True,
-                        help="rows of the same cases made by the code after")
-    parser.add_argument("--out", type=Path,
-                        default=ROOT / "benchmarks" / "results" / "stitched_surface.md")
-    args = parser.parse_args(argv)
+    args = before_after_parser(__doc__, "stitched_surface.md").parse_args(argv)
     text = comparison_text(
         load_rows(args.after), load_rows(args.before), MODES,
         "The stitched mesh: a blurred voxel surface against one that follows the mesh",

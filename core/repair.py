@@ -256,7 +256,7 @@ class Repairer:
             # Revolve's fill is the profile's: it is also checked for doubling a wall.
             covered = (settings.fill_tolerance * mesh_scale(V)[0] if mode == "revolve"
                        else None)
-            self._check(made, rng, covered)
+            self._check(made, rng, covered, breaks=getattr(done, "breaks", None))
         # The input with the checked fill: it only adds surface where the input has none.
         made.repaired = (np.vstack([V, made.fill[0]]), np.vstack([F, made.fill[1] + len(V)]))
         # What the missing piece is cut from: the revolved solid, or for the other modes
@@ -266,8 +266,12 @@ class Repairer:
             made.solid = made.completed
         return made
 
-    def _check(self, made, rng, covered=None):
-        """The never-worse check of the fill (`core.fill_check`), in place."""
+    def _check(self, made, rng, covered=None, breaks=None):
+        """The never-worse check of the fill (`core.fill_check`), in place.
+
+        `breaks`: the input's break ends at the profile's wall thickness, if the
+        mode found them (`core.fill_check.BreakEnds`).
+        """
         t = time.perf_counter()
         V, F, axis = self.clean.V, self.clean.F, self.unit_axis
         if made.profile is None:
@@ -276,7 +280,7 @@ class Repairer:
             except ValueError as err:
                 made.notes.append(f"never-worse check without the envelope test ({err})")
         keep, counts = check_fill(*made.fill, V, F, axis, made.profile, covered=covered,
-                                  support=self.support)
+                                  support=self.support, breaks=breaks)
         made.fill = drop_small_parts(*made.fill, keep)
         note = describe_failures(counts, "fill")
         if note:

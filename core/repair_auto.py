@@ -158,7 +158,7 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
         if settings.fit_to_surface:
             SV, _, _ = fit_fill_to_input(SV, SF, uncovered, covered_V, covered_F,
                                          settings.fill_tolerance * diag, profile.wall_thickness,
-                                         breaks=breaks)
+                                         breaks=breaks, axis=axis)
         PV, PF, _ = submesh(SV, SF, uncovered)
         keep, counts = check_fill(PV, PF, OV, OF, axis, profile, others=(RV, RF), edge=edge,
                                   covered=settings.fill_tolerance * diag, support=on_clean,

@@ -4,7 +4,8 @@ Unlike rotating copies of the surviving surface (the paper's repair), this
 completes what no angle of the input shows, such as a base or rim missing
 all round, as far as the profile evidence reaches (see `core.profile`). The
 fill is then fitted to the surface beside it (`core.seam_fit`), where the
-vessel is not quite round.
+vessel is not quite round: to where its sections measure the wall all
+round, and onto the wall at the gap's edge.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import igl
 import numpy as np
 
 from .axis import Axis, frame_from_axis
+from .fill_check import BreakEnds
 from .meshutil import signed_volume, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report
@@ -50,6 +52,9 @@ class RevolveRepair:
         surface detail of the input are kept.
     profile : Profile
         The profile that was revolved.
+    breaks : core.fill_check.BreakEnds or None
+        The input's break ends at the profile's wall thickness, found for
+        the seam fit (None without it), for the never-worse check to reuse.
     timings : dict
         Seconds per stage.
     notes : list of str
@@ -63,6 +68,7 @@ class RevolveRepair:
     repaired_V: np.ndarray
     repaired_F: np.ndarray
     profile: Profile
+    breaks: BreakEnds | None
     timings: dict
     notes: list = field(default_factory=list)
 
@@ -227,11 +233,13 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
     report(progress, 0.7, "finding the fill")
     diag, _ = mesh_scale(clean.V)
     far = uncovered_faces(solid_V, solid_F, clean.V, clean.F, settings.fill_tolerance * diag)
-    fitted_V, measured, shift = solid_V, 0, 0.0
+    fitted_V, measured, shift, breaks = solid_V, 0, 0.0, None
     if settings.fit_to_surface:
+        breaks = BreakEnds(clean.V, clean.F, profile.wall_thickness)
         fitted_V, measured, shift = fit_fill_to_input(solid_V, solid_F, far, clean.V, clean.F,
                                                       settings.fill_tolerance * diag,
-                                                      profile.wall_thickness)
+                                                      profile.wall_thickness, breaks=breaks,
+                                                      axis=axis)
     fill_V, fill_F, _ = submesh(fitted_V, solid_F, far)
     timings["fill"] = time.perf_counter() - t0
     report(progress, 1.0, "done")
@@ -248,6 +256,7 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
         repaired_V=np.concatenate([solid_V, clean.V]),
         repaired_F=np.concatenate([solid_F, clean.F + len(solid_V)]),
         profile=profile,
+        breaks=breaks,
         timings=timings,
         notes=notes,
     )

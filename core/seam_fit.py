@@ -14,6 +14,17 @@ smoothest field with those values around it), so that a floor's offset
 carried round a corner slides the wall along itself instead of thickening it
 (a radial offset carried up a band lost all round fades slowly, over about
 the radius).
+
+Given the axis, the offsets measured everywhere the input covers the solid
+first fit how the vessel's cross-sections sit off the revolved ones
+(`SectionDeformation`): each section shifted off the axis and scaled about
+it, linearly with height (a slightly tilted axis, a profile a little inside
+or outside the wall). The fill takes that deformation at its own height and
+angle, so that the middle of a wide gap follows the wall measured all round
+instead of the mean of the gap's two sides; the harmonic field then carries
+only what the deformation leaves at the fill's edge. (An elliptic term and a
+third height knot were tried too and lowered more real scans than they
+raised: `benchmarks/results/seam_fit.md`.)
 """
 
 from __future__ import annotations
@@ -24,6 +35,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 from scipy.spatial import cKDTree
 
+from .axis import frame_from_axis
 from .fill_check import BreakEnds
 
 # Edge lengths of the revolved solid beyond the break's reach and the fill's tolerance
@@ -33,6 +45,18 @@ SEAM_MARGIN_EDGES = 2.0
 SEAM_MIN_COS = 0.5
 # ... and that point lies within about 25 degrees of the vertex's normal line.
 SEAM_ALONG_COS = 0.9
+# Heights (knots) at which the sections' deformation is fitted, linear between them, and
+# its pull towards no deformation (a share of the mean squared feature): two knots, so the
+# shift and the scale change linearly with height, as a tilted axis moves a section.
+SECTION_KNOTS = 2
+SECTION_RIDGE = 1e-2
+# Reweighting rounds of the deformation's fit, and the residual (in robust standard
+# deviations) beyond which a measurement's weight falls (Huber).
+SECTION_ROUNDS = 3
+SECTION_HUBER = 2.5
+# At most this many of the solid's covered vertices measure it (every k-th): plenty for its
+# six coefficients, and a full-resolution scan's solid pays no more than a benchmark pot's.
+SECTION_MAX_POINTS = 100_000
 
 
 def _unit(X):
@@ -82,6 +106,86 @@ def surface_offsets(P, normals, original_V, original_F, reach, min_cos=SEAM_MIN_
     return measured, offset, C
 
 
+def _hat_basis(h, knots):
+    """(k, len(knots)) weights of piecewise-linear interpolation between knots, constant beyond."""
+    h = np.clip(h, knots[0], knots[-1])
+    j = np.clip(np.searchsorted(knots, h) - 1, 0, len(knots) - 2)
+    t = (h - knots[j]) / (knots[j + 1] - knots[j])
+    B = np.zeros((len(h), len(knots)))
+    rows = np.arange(len(h))
+    B[rows, j] = 1.0 - t
+    B[rows, j + 1] = t
+    return B
+
+
+class SectionDeformation:
+    """How a vessel's cross-sections sit off the revolved ones, fitted to measured offsets.
+
+    Each cross-section (height h along the axis) is moved by
+    ``d(p) = t(h) + s(h) p``, p its in-plane position from the axis: t a
+    shift off the axis and s a scale about it (the radius's first angular
+    harmonic and its mean), which a slightly wrong axis and a profile a
+    little inside or outside the wall leave. t and s are linear between
+    `SECTION_KNOTS` heights spread over the measured points and constant
+    beyond them; the fit is a ridge-regularised least squares of the offsets
+    along the normals, reweighted (Huber) so that a lug or a dent does not
+    pull it.
+
+    Parameters
+    ----------
+    P : (k, 3) float
+        Points of the revolved surface where the input's offset was measured.
+    normals : (k, 3) float
+        Their unit normals.
+    offsets : (k,) float
+        The input's signed distance along each normal.
+    axis : Axis
+        The axis the surface was revolved about.
+    knots : int
+        Heights at which t and s are fitted.
+    ridge : float
+        Pull towards no deformation.
+
+    Raises
+    ------
+    ValueError
+        Fewer measured points than four per coefficient, or no height span.
+    """
+
+    def __init__(self, P, normals, offsets, axis, knots=SECTION_KNOTS, ridge=SECTION_RIDGE):
+        self._R = frame_from_axis(axis)
+        self._origin = np.asarray(axis.point, dtype=float)
+        local = (np.asarray(P, dtype=float) - self._origin) @ self._R.T
+        self._knots = np.unique(np.quantile(local[:, 1], np.linspace(0.0, 1.0, knots)))
+        if len(self._knots) < 2 or len(P) < 4 * 3 * len(self._knots):
+            raise ValueError("too few measured points, or no height span, to fit the sections")
+        n = (np.asarray(normals, dtype=float) @ self._R.T)[:, [0, 2]]
+        p = local[:, [0, 2]]
+        # n . d for the coefficients (tx, ty, s) of d = t + s p.
+        features = np.column_stack([n, np.einsum("ij,ij->i", n, p)])
+        B = _hat_basis(local[:, 1], self._knots)
+        X = (B[:, :, None] * features[:, None, :]).reshape(len(P), -1)
+        offsets = np.asarray(offsets, dtype=float)
+        pull = ridge * float((X**2).sum(axis=0).mean()) * np.eye(X.shape[1])
+        weight = np.ones(len(P))
+        for _ in range(SECTION_ROUNDS):
+            coefficients = np.linalg.solve((X * weight[:, None]).T @ X + pull,
+                                           (X * weight[:, None]).T @ offsets)
+            residual = offsets - X @ coefficients
+            spread = 1.4826 * float(np.median(np.abs(residual))) + 1e-300
+            weight = 1.0 / np.maximum(1.0, np.abs(residual) / (SECTION_HUBER * spread))
+        self._coefficients = coefficients.reshape(len(self._knots), 3)
+
+    def __call__(self, Q):
+        """The displacement (k, 3) of the points Q (k, 3), perpendicular to the axis."""
+        local = (np.asarray(Q, dtype=float) - self._origin) @ self._R.T
+        c = _hat_basis(local[:, 1], self._knots) @ self._coefficients
+        D = np.zeros_like(local)
+        D[:, 0] = c[:, 0] + c[:, 2] * local[:, 0]
+        D[:, 2] = c[:, 1] + c[:, 2] * local[:, 2]
+        return D @ self._R
+
+
 def harmonic_offsets(V, F, at, values):
     """The harmonic field on the mesh (V, F) taking `values` at vertices `at`.
 
@@ -110,7 +214,7 @@ def harmonic_offsets(V, F, at, values):
 
 
 def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
-                      breaks=None):
+                      breaks=None, axis=None):
     """The fill faces of a revolved solid moved to continue the input's surface.
 
     Parameters
@@ -131,6 +235,11 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
     breaks : core.fill_check.BreakEnds, optional
         Those break ends, found at `break_reach` (default: the original's; the
         input's alone where the original is the input with copies beside it).
+    axis : Axis, optional
+        The axis the solid was revolved about: the fill then first takes the
+        sections' deformation (`SectionDeformation`) measured wherever the
+        input covers the solid. Without it, or with too little measured,
+        only the offsets around the fill are carried across it.
 
     Returns
     -------
@@ -147,10 +256,15 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
         return V, 0, 0.0
     on_fill = np.zeros(len(V), dtype=bool)
     on_fill[F[fill].ravel()] = True
+    if breaks is None:
+        breaks = BreakEnds(original_V, original_F, break_reach)
+    others = np.flatnonzero(~on_fill)
+    deformation = (None if axis is None else
+                   _section_deformation(V, F, others, original_V, original_F, reach, breaks,
+                                        axis))
     # Around the fill: out to twice the break's reach past the fill's tolerance, so that
     # some of it lies beyond the stretch beside the break, which measures nothing.
     margin = reach + 2.0 * break_reach + SEAM_MARGIN_EDGES * igl.avg_edge_length(V, F)
-    others = np.flatnonzero(~on_fill)
     distance, _ = cKDTree(V[on_fill]).query(V[others], distance_upper_bound=margin)
     around = np.zeros(len(V), dtype=bool)
     around[others[np.isfinite(distance)]] = True
@@ -161,13 +275,28 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
     ring = np.flatnonzero(around[used])
     measured, offset, closest = surface_offsets(RV[ring], normals[ring], original_V, original_F,
                                                 reach)
-    if breaks is None:
-        breaks = BreakEnds(original_V, original_F, break_reach)
     measured[measured] = ~breaks.near(closest[measured])
     at = ring[measured]
-    field = harmonic_offsets(RV, RF, at, offset[measured, None] * normals[at])
+    # What the sections' deformation leaves around the fill is carried across it.
+    moved_by = np.zeros((len(RV), 3)) if deformation is None else deformation(RV)
+    left = offset[measured] - np.einsum("ij,ij->i", moved_by[at], normals[at])
+    field = moved_by + harmonic_offsets(RV, RF, at, left[:, None] * normals[at])
     moved = V.copy()
     inside = on_fill[used]
     moved[used[inside]] += field[inside]
     shift = float(np.median(np.linalg.norm(field[inside], axis=1)))
     return moved, int(measured.sum()), shift
+
+
+def _section_deformation(V, F, covered, original_V, original_F, reach, breaks, axis):
+    """`SectionDeformation` of the solid's vertices `covered` by the input, or None."""
+    covered = covered[::max(1, -(-len(covered) // SECTION_MAX_POINTS))]
+    normals = _unit(igl.per_vertex_normals(V, F))
+    measured, offset, closest = surface_offsets(V[covered], normals[covered], original_V,
+                                                original_F, reach)
+    measured[measured] = ~breaks.near(closest[measured])
+    at = covered[measured]
+    try:
+        return SectionDeformation(V[at], normals[at], offset[measured], axis)
+    except ValueError:
+        return None

@@ -33,7 +33,13 @@ def test_same_repair_and_piece_at_any_placement_and_scale(base, offset, scale):
         (V0, F0), (V1, F1) = getattr(expected, name), getattr(result, name)
         assert len(F1) == len(F0), name
         np.testing.assert_array_equal(F1, F0)
-        np.testing.assert_allclose((V1 - shift) / scale, V0, atol=1e-6 * diag, err_msg=name)
+        moved = np.linalg.norm((V1 - shift) / scale - V0, axis=1)
+        if name == "piece":
+            # Surfaced on voxels: a grid point within rounding of the surface may fall on
+            # either side, which moves the vertices beside it by a fraction of a voxel.
+            assert moved.max() < 2e-4 * diag and np.mean(moved < 1e-6 * diag) > 0.98
+        else:
+            assert moved.max() < 1e-6 * diag, name
     assert result.profile.wall_thickness == pytest.approx(
         expected.profile.wall_thickness * scale, rel=1e-6)
     # Heights of the profile are measured from the given axis point, in input units.

@@ -2,9 +2,15 @@ import numpy as np
 import pytest
 from helpers import revolved
 
+from core.axis import Axis
 from core.meshutil import submesh
 from core.repair_revolve import uncovered_faces
-from core.seam_fit import fit_fill_to_input, harmonic_offsets, surface_offsets
+from core.seam_fit import (
+    SectionDeformation,
+    fit_fill_to_input,
+    harmonic_offsets,
+    surface_offsets,
+)
 
 
 def cylinder(radius, n_rings=41, n_theta=120):
@@ -43,6 +49,65 @@ def test_a_fill_cut_from_a_rounder_solid_is_fitted_onto_the_out_of_round_wall():
     # Only the fill moves.
     others = np.setdiff1d(np.arange(len(V)), used)
     np.testing.assert_array_equal(moved[others], V[others])
+
+
+def test_with_the_axis_a_wide_gap_follows_the_wall_measured_all_round():
+    # A third of the circumference knocked out of a wall set off the revolved solid by a
+    # shift towards the gap's middle and a scale, both changing with height (as a tilted
+    # axis and a profile inside the wall leave): the offsets at the gap's two edges alone
+    # miss how far the wall stands out in its middle.
+    V, F, angle, height = cylinder(1.0, n_theta=180)
+    gap = (np.abs(angle) < 1.05) & (np.abs(height - 0.5) < 0.3)
+
+    def centre(h):
+        return np.column_stack([0.02 + 0.01 * h, np.zeros_like(h), np.zeros_like(h)])
+
+    def scale(h):
+        return 1.02 + 0.01 * h
+
+    h = V[:, 1]
+    wall = V * np.column_stack([scale(h), np.ones_like(h), scale(h)]) + centre(h)
+    in_V, in_F, _ = submesh(wall, F, ~gap)
+    fill = uncovered_faces(V, F, in_V, in_F, 0.08)
+    used = np.unique(F[fill])
+    axis = Axis(direction=np.array([0.0, 1.0, 0.0]), point=np.zeros(3))
+
+    def error(moved):  # distance from the wall at the moved vertex's height and angle
+        q = moved[used]
+        return np.abs(radii(q - centre(q[:, 1])) - scale(q[:, 1]))
+
+    edges_only, _, _ = fit_fill_to_input(V, F, fill, in_V, in_F, reach=0.08, break_reach=0.01)
+    with_axis, measured, _ = fit_fill_to_input(V, F, fill, in_V, in_F, reach=0.08,
+                                               break_reach=0.01, axis=axis)
+    assert measured > 50
+    assert error(V).max() > 0.05  # the solid as revolved
+    assert error(edges_only).max() > 0.003
+    assert error(with_axis).max() < 0.001
+    assert np.median(error(with_axis)) < 0.3 * np.median(error(edges_only))
+
+
+def test_section_deformation_recovers_a_shift_and_a_scale_that_change_with_height():
+    # Points of a unit cylinder; the measured surface is shifted by 0.02 + 0.01 h along x
+    # and scaled by 1 + 0.03 - 0.02 h.
+    rng = np.random.default_rng(0)
+    theta, h = rng.uniform(-np.pi, np.pi, 3000), rng.uniform(0.0, 1.0, 3000)
+    P = np.column_stack([np.cos(theta), h, np.sin(theta)])
+    normals = P * np.array([1.0, 0.0, 1.0])
+    offsets = (0.02 + 0.01 * h) * np.cos(theta) + (0.03 - 0.02 * h)
+    axis = Axis(direction=np.array([0.0, 1.0, 0.0]), point=np.zeros(3))
+    moved = SectionDeformation(P, normals, offsets, axis)(P)
+    np.testing.assert_allclose(moved[:, 1], 0.0, atol=1e-12)  # perpendicular to the axis
+    # To within the pull towards no deformation: 5 % of the largest offset.
+    np.testing.assert_allclose(np.einsum("ij,ij->i", moved, normals), offsets,
+                               atol=0.05 * np.abs(offsets).max())
+    # A dent (a tenth of the points 0.2 inside) pulls it little: unweighted, the scale
+    # would fall by 0.02; reweighted, the fit stays within 0.0075 of the wall.
+    dented = offsets - 0.2 * (np.arange(3000) % 10 == 0)
+    moved = SectionDeformation(P, normals, dented, axis)(P)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", moved, normals), offsets, atol=0.0075)
+    # Too few points for its coefficients: refused, not guessed.
+    with pytest.raises(ValueError, match="too few"):
+        SectionDeformation(P[:10], normals[:10], offsets[:10], axis)
 
 
 def test_a_band_lost_above_a_cut_takes_the_offset_measured_below_it():

@@ -1035,20 +1035,27 @@ def test_repair(session):
     check(sorted(o.name for o in bpy.data.objects) == before, "repairing again added objects")
     fill = bpy.data.objects["jug_fill"]
     check(fill["axisym_mode"] == "revolve", "the fill was not replaced by the revolve's")
-    on_truth, in_gap = gap_share(world_mesh(fill)[0])
+    untilted_V, untilted_F = world_mesh(fill)
+    on_truth, in_gap = gap_share(untilted_V)
     print(f"    revolve fill: {100 * on_truth:.0f} % on the intact surface, "
           f"{100 * in_gap:.0f} % in the gap")
     check(on_truth > 0.85 and in_gap > 0.5, "the revolve fill is not in the gap")
 
-    # The user's adjustment of the Empty counts: a tilted axis gives another fill.
+    # The user's adjustment of the Empty counts: a tilted axis gives another fill (the
+    # profile is taken about it; the fill's fit to the scan then follows the wall it
+    # continues, so it need not be worse).
     from mathutils import Matrix
 
     empty = obj.axisym.axis_empty
     empty.matrix_basis = empty.matrix_basis @ Matrix.Rotation(math.radians(10.0), 4, "X")
     bpy.context.view_layer.update()
     check(bpy.ops.axisym.repair(mode="REVOLVE") == {"FINISHED"}, "repair after tilting failed")
-    tilted, _ = gap_share(world_mesh(bpy.data.objects["jug_fill"])[0])
-    check(tilted < on_truth - 0.2, f"tilting the Empty did not change the fill ({tilted:.2f})")
+    tilted_V = world_mesh(bpy.data.objects["jug_fill"])[0]
+    same = np.sqrt(igl.point_mesh_squared_distance(tilted_V, untilted_V, untilted_F)[0]) \
+        < 1e-3 * diag
+    print(f"    tilted revolve fill: {100 * same.mean():.0f} % on the untilted one")
+    check(same.mean() < 0.5, f"tilting the Empty did not change the fill "
+                             f"({100 * same.mean():.0f} % on the untilted one)")
     check(np.array_equal(vertex_coordinates(obj), original[0]), "the original was modified")
 
     # The outputs move with the scan.
