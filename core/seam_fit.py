@@ -24,7 +24,7 @@ angle, so that the middle of a wide gap follows the wall measured all round
 instead of the mean of the gap's two sides; the harmonic field then carries
 only what the deformation leaves at the fill's edge. (An elliptic term and a
 third height knot were tried too and lowered more real scans than they
-raised: `benchmarks/results/seam_fit.md`.)
+raised: see the README, "The sections' shift and scale".)
 """
 
 from __future__ import annotations
