@@ -273,9 +273,8 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
     RV, RF = V[used], local.reshape(-1, 3)
     normals = _unit(igl.per_vertex_normals(RV, RF))
     ring = np.flatnonzero(around[used])
-    measured, offset, closest = surface_offsets(RV[ring], normals[ring], original_V, original_F,
-                                                reach)
-    measured[measured] = ~breaks.near(closest[measured])
+    measured, offset = _offsets_off_breaks(RV[ring], normals[ring], original_V, original_F,
+                                           reach, breaks)
     at = ring[measured]
     # What the sections' deformation leaves around the fill is carried across it.
     moved_by = np.zeros((len(RV), 3)) if deformation is None else deformation(RV)
@@ -288,13 +287,19 @@ def fit_fill_to_input(V, F, fill, original_V, original_F, reach, break_reach, *,
     return moved, int(measured.sum()), shift
 
 
+def _offsets_off_breaks(P, normals, original_V, original_F, reach, breaks):
+    """`surface_offsets` (measured, offset) with what lies beside a break end not measured."""
+    measured, offset, closest = surface_offsets(P, normals, original_V, original_F, reach)
+    measured[measured] = ~breaks.near(closest[measured])
+    return measured, offset
+
+
 def _section_deformation(V, F, covered, original_V, original_F, reach, breaks, axis):
     """`SectionDeformation` of the solid's vertices `covered` by the input, or None."""
     covered = covered[::max(1, -(-len(covered) // SECTION_MAX_POINTS))]
     normals = _unit(igl.per_vertex_normals(V, F))
-    measured, offset, closest = surface_offsets(V[covered], normals[covered], original_V,
-                                                original_F, reach)
-    measured[measured] = ~breaks.near(closest[measured])
+    measured, offset = _offsets_off_breaks(V[covered], normals[covered], original_V, original_F,
+                                           reach, breaks)
     at = covered[measured]
     try:
         return SectionDeformation(V[at], normals[at], offset[measured], axis)
