@@ -25,6 +25,7 @@ from .meshutil import (
     boundary_or_crease_edge_faces,
     edge_samples,
     occupancy,
+    smooth_parts,
     submesh,
     winding_number,
 )
@@ -33,6 +34,16 @@ from .meshutil import (
 MIN_PART_FACES = 10
 # Grid points of the test of fill that turns the input's inside outside (`hollows_input`).
 HOLLOWS_GRID_POINTS = 60_000
+# A fill's sides part at creases of more than this many degrees (a revolved wall's ends
+# turn at right angles onto its outer and inner sides).
+SIDE_CREASE_ANGLE = 60.0
+# A side's rays (`_faces_deep_inside`): this many, and the first point inside the input
+# they meet must lie this many wall thicknesses from its surface.
+SIDE_RAYS = 200
+DEEP_INSIDE = 1.5
+MAX_SIDE_STEPS = 1000
+# At most this many sides of a fill are dropped for the input's inside they turn outside.
+SIDE_ROUNDS = 3
 # About this many of the points the fill turns outside (or inside) are put down to its parts.
 HOLLOWS_SAMPLES = 4000
 # A closed scan's surface turns onto its break faces at creases of more than this many
@@ -350,7 +361,7 @@ def _box_grid(lo, hi, n_points):
 
 def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
                   n_points=HOLLOWS_GRID_POINTS):
-    """Which fill triangles belong to parts that take more of the input's inside than they add.
+    """Which fill triangles take more of the input's inside than they add.
 
     An open input's inside (winding number above one half) is barely so
     near its open border: across a cut floor, below the rim of a cut neck,
@@ -363,6 +374,18 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     proportion, and each point the fill turns inside is credited likewise to
     the parts whose winding number is positive; a part blamed for more points
     than it is credited with is dropped.
+
+    Where the input is a solid lump (a closed scan of a vessel's outside, its
+    top then lost), the inner side of a revolved wall across the loss faces
+    the lump's inside: with it the fill encloses only its wall and turns the
+    input's inside below the break outside; without it the outer side closes
+    the lump. A side of the fill (a part of it between creases,
+    `core.meshutil.smooth_parts`) that faces the inside of a lump
+    (`_faces_deep_inside`) is dropped when, without it, the fill turns less
+    of the input's inside outside and gains more than it loses, counted on
+    the same grid (at most `SIDE_ROUNDS` sides, best first). Over a hollow
+    vessel no side faces a lump: there, gains on the grid without a side are
+    no evidence (without the wall's other side the fill encloses the hollow).
 
     Parameters
     ----------
@@ -391,8 +414,9 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     w_input = winding_number(original_V, original_F, P)
     w_base = w_input + (winding_number(*others, P) if others is not None else 0.0)
     w_fill = winding_number(fill_V, fill_F, P)
+    inside = (w_input > 0.5) & (w_base >= 0.5)
     total = w_base + w_fill
-    lost = (w_input > 0.5) & (w_base >= 0.5) & (total < 0.5)
+    lost = inside & (total < 0.5)
     if not lost.any():
         return drop
     gained = (w_base < 0.5) & (total >= 0.5)
@@ -408,7 +432,86 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     positive = np.maximum(w_part[:, len(lost_at):], 0.0)
     blame = (negative / np.maximum(negative.sum(axis=0), 1e-300)).sum(axis=1)
     credit = (positive / np.maximum(positive.sum(axis=0), 1e-300)).sum(axis=1)
-    return (blame > credit)[part]
+    drop = (blame > credit)[part]
+    return drop | _hollowing_sides(fill_V, fill_F, ~drop, P, w_base, inside, original_V,
+                                   original_F, reach)
+
+
+def _faces_deep_inside(fill_V, fill_F, original_V, original_F, thickness, length):
+    """Whether most of a fill side faces the inside of a solid lump of the input.
+
+    From up to `SIDE_RAYS` of its triangles, a ray along the normal is
+    stepped by `thickness` up to `length` (at most `MAX_SIDE_STEPS` steps);
+    where it first comes inside the input (winding number above one half),
+    that point must be farther than `DEEP_INSIDE` wall thicknesses from the
+    input's surface: a ray that meets a wall of a hollow vessel first is
+    within half a wall of it.
+    """
+    every = max(len(fill_F) // SIDE_RAYS, 1)
+    corners = fill_V[fill_F[::every]]
+    normals = _face_normals(fill_V, fill_F[::every])
+    # At most MAX_SIDE_STEPS steps: a guard against a thickness tiny against the fill.
+    step = max(thickness, length / MAX_SIDE_STEPS)
+    steps = step * np.arange(1, max(int(length / step), 1) + 1)
+    ahead = corners.mean(axis=1)[:, None, :] + steps[None, :, None] * normals[:, None, :]
+    inside = (winding_number(original_V, original_F, ahead.reshape(-1, 3)) > 0.5).reshape(
+        len(corners), len(steps))
+    met = inside.any(axis=1)
+    if not met.any():
+        return False
+    first = ahead[np.flatnonzero(met), inside[met].argmax(axis=1)]
+    deep = _farther_than(first, original_V, original_F, DEEP_INSIDE * thickness)
+    return deep.sum() > 0.5 * len(corners)
+
+
+def _hollowing_sides(fill_V, fill_F, keep, P, w_base, inside, original_V, original_F, thickness):
+    """The sides of the kept fill whose removal loses less of the input's inside (l,) bool.
+
+    `P` (p, 3) are the grid points, `w_base` their winding number of the
+    input (with fill kept before), `inside` those the input has inside;
+    only a side facing the inside of a solid lump of the input
+    (`_faces_deep_inside`) is a candidate.
+    """
+    drop = np.zeros(len(fill_F), dtype=bool)
+    if not keep.any():
+        return drop
+    side = np.full(len(fill_F), -1)
+    side[keep] = smooth_parts(fill_V, fill_F[keep], SIDE_CREASE_ANGLE)
+    total = w_base + winding_number(fill_V, fill_F[keep], P)
+
+    def balance(total):
+        lost = int((inside & (total < 0.5)).sum())
+        return lost, int(((w_base < 0.5) & (total >= 0.5)).sum()) - lost
+
+    lost, net = balance(total)
+    if lost == 0:
+        return drop
+    sizes = np.bincount(side[keep])
+    candidates = list(np.flatnonzero(sizes >= MIN_PART_FACES))
+    length = float(np.linalg.norm(np.ptp(P, axis=0)))
+    for round_ in range(SIDE_ROUNDS):
+        lost_at = P[inside & (total < 0.5)]
+        # Only a side whose winding number is negative at a point it helps turn outside can
+        # give that point back: the others are not measured on the whole grid.
+        candidates = [c for c in candidates
+                      if winding_number(fill_V, fill_F[side == c], lost_at).min() < 0.0]
+        if round_ == 0:
+            candidates = [c for c in candidates
+                          if _faces_deep_inside(fill_V, fill_F[side == c], original_V,
+                                                original_F, thickness, length)]
+        w_side = {c: winding_number(fill_V, fill_F[side == c], P) for c in candidates}
+        trials = {c: balance(total - w) for c, w in w_side.items()}
+        better = [c for c, (n_lost, n_net) in trials.items() if n_lost < lost and n_net > net]
+        if not better:
+            break
+        best = max(better, key=lambda c: trials[c][1])
+        drop |= side == best
+        total = total - w_side[best]
+        lost, net = trials[best]
+        candidates.remove(best)
+        if lost == 0:
+            break
+    return drop
 
 
 def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, others=None,
@@ -433,8 +536,10 @@ def check_fill(fill_V, fill_F, original_V, original_F, axis, profile=None, *, ot
       border shows, or belongs to a connected part wholly in front of the
       input's surface off the support (`beyond_intact_end`);
     - belongs to a connected part that turns more of the input's inside
-      (winding number above one half) outside than it turns inside
-      (`hollows_input`; with `others` counted as part of the repair).
+      (winding number above one half) outside than it turns inside, or to
+      a side of the fill without which less of it is turned outside and
+      more is gained (`hollows_input`; with `others` counted as part of the
+      repair).
 
     Parameters
     ----------

@@ -11,6 +11,8 @@ a line, inside/outside by winding number and the faces' boundary edges.
 from __future__ import annotations
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
 
 # Winding number above which a point counts as inside (robust to open and overlapping parts).
 INSIDE_WINDING = 0.5
@@ -437,6 +439,34 @@ def _face_edge_keys(F, n):
     return (opposite.min(axis=2) * n + opposite.max(axis=2)).ravel()
 
 
+def _manifold_edge_pairs(V, F):
+    """The faces on either side of each edge of exactly two faces, and their normals' cosine.
+
+    Returns
+    -------
+    first, second : (e,) int
+        Face-edge slots (3 face + k) of the two sides of each such edge.
+    cosine : (e,) float
+        Cosine between the two faces' normals; 0 where one has zero area
+        (no normal).
+    ends : (3 m,) bool
+        Face-edge slots of boundary and non-manifold edges.
+    """
+    keys = _face_edge_keys(F, len(V))
+    order = np.argsort(keys, kind="stable")
+    _, start, counts = np.unique(keys[order], return_index=True, return_counts=True)
+    ends = np.zeros(len(keys), dtype=bool)
+    ends[order[np.repeat(counts != 2, counts)]] = True
+    pairs = np.flatnonzero(counts == 2)
+    first, second = order[start[pairs]], order[start[pairs] + 1]
+    corners = np.asarray(V, dtype=float)[F]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normals, axis=1)
+    normals /= np.where(length > 0, length, np.inf)[:, None]
+    cosine = np.einsum("ij,ij->i", normals[first // 3], normals[second // 3])
+    return first, second, cosine, ends
+
+
 def boundary_or_crease_edge_faces(V, F, angle):
     """Which edges of each face end the surface: boundary, non-manifold or creased.
 
@@ -460,23 +490,41 @@ def boundary_or_crease_edge_faces(V, F, angle):
         an edge of more than two faces, or a crease.
     """
     F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
-    keys = _face_edge_keys(F, len(V))
-    order = np.argsort(keys, kind="stable")
-    _, start, counts = np.unique(keys[order], return_index=True, return_counts=True)
-    ends = np.zeros(len(keys), dtype=bool)
-    ends[order[np.repeat(counts != 2, counts)]] = True
-    pairs = np.flatnonzero(counts == 2)
-    first, second = order[start[pairs]], order[start[pairs] + 1]
-    corners = np.asarray(V, dtype=float)[F]
-    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    length = np.linalg.norm(normals, axis=1)
-    # A zero-area face has no normal: its edges count as creases.
-    normals /= np.where(length > 0, length, np.inf)[:, None]
-    cosine = np.einsum("ij,ij->i", normals[first // 3], normals[second // 3])
+    first, second, cosine, ends = _manifold_edge_pairs(V, F)
     creased = cosine < np.cos(np.radians(angle))
     ends[first[creased]] = True
     ends[second[creased]] = True
     return ends.reshape(-1, 3)
+
+
+def smooth_parts(V, F, angle):
+    """Parts of a surface joined across edges that do not crease: a label per face.
+
+    Faces are joined across edges of exactly two faces whose normals differ
+    by at most `angle` degrees; a revolved wall's outer and inner sides, joined
+    by its ends at right angles, come apart.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    angle : float
+        Crease angle in degrees.
+
+    Returns
+    -------
+    (m,) int
+        Part of each face, 0 to the number of parts - 1.
+    """
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    if len(F) == 0:
+        return np.zeros(0, dtype=np.int64)
+    first, second, cosine, _ = _manifold_edge_pairs(V, F)
+    joined = cosine >= np.cos(np.radians(angle))
+    graph = sparse.coo_matrix((np.ones(int(joined.sum())),
+                               (first[joined] // 3, second[joined] // 3)),
+                              shape=(len(F), len(F)))
+    return csgraph.connected_components(graph, directed=False)[1]
 
 
 # Helpers of the repair side: watertightness, and input-vertex values on the cleaned mesh.

@@ -7,12 +7,23 @@ ring) has a winding number of -0.03 to -0.04 there, enough to turn the
 puck's bottom layer outside; a disc closing the opening, facing down, adds
 to it. The known answers: the band is dropped, the disc kept, and the band
 beside the input scores below it.
+
+A solid ball (a closed scan of a lump) whose top is lost, with a thin dome
+over the loss, open round the pole, its outer and inner sides joined there by
+the wall's end, the outer side stopping short of the break (as the check
+leaves a fill whose foot runs inside the wall): the dome's inner side faces
+the ball's inside and turns its top layer outside, yet the dome as one part
+adds more than it takes. The known answers: the inner side is dropped, the
+outer side and the end kept, and the repair then encloses nearly all of the
+ball; over a hollow cup cut below its rim, the ring's inner side, which
+faces the cup's hollow, is kept.
 """
 
 import igl
 import numpy as np
 import pytest
 from helpers import closed_polygon
+from solids import cylinder_cup
 
 from core.axis import Axis
 from core.completion import completion_score
@@ -81,3 +92,58 @@ def test_the_band_beside_the_input_scores_below_it(puck):
     e_band = completion_score(V, F, np.vstack([BV, band_V]),
                               np.vstack([BF, band_F + len(BV)]), n_points=100_000, rng=0)
     assert e_band < e_input - 0.02
+
+
+def _ball_and_dome(cut, wall, gap):
+    """A solid unit ball, the ball without its faces above `cut`, and a dome over the loss.
+
+    The dome is a wall `wall` thick revolved from just below `cut` to 80
+    degrees of latitude, where an end joins its sides, open at its foot, its
+    outer side missing below ``cut + gap``.
+    Returns (V, F) of the ball, of the broken ball, of the dome, and which
+    dome triangles are on its inner side.
+    """
+    phi = np.linspace(-np.pi / 2, np.pi / 2, 60)
+    section = np.stack([np.maximum(np.cos(phi), 0.0), np.sin(phi)], axis=1)
+    V, F = revolve_profile(closed_polygon(section, 0.05), AXIS, segments=SEGMENTS)
+    broken = submesh(V, F, V[F].mean(axis=1)[:, 1] < cut)[:2]
+    phi = np.linspace(np.arcsin(cut) - 0.05, np.radians(80.0), 30)
+    outer = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    inner = (1.0 - wall) * outer[::-1]
+    DV, DF = revolve_profile(closed_polygon(np.vstack([outer, inner]), 0.05), AXIS,
+                             segments=SEGMENTS)
+    c = DV[DF].mean(axis=1)
+    radius = np.linalg.norm(c, axis=1)
+    foot = (c[:, 1] < cut) & (radius > 1.0 - wall - 0.01) & (radius < 0.99)
+    short = (radius > 1.0 - wall / 2) & (c[:, 1] < cut + gap)
+    DV, DF = submesh(DV, DF, ~foot & ~short)[:2]
+    on_inner = np.linalg.norm(DV[DF].mean(axis=1), axis=1) < 1.0 - wall + 0.01
+    return (V, F), broken, (DV, DF), on_inner
+
+
+def _with_fill(V, F, fill_V, fill_F):
+    return np.vstack([V, fill_V]), np.vstack([F, fill_F + len(V)])
+
+
+def test_the_inner_side_of_a_dome_over_a_lump_is_dropped_and_its_outer_side_closes_it():
+    (V, F), (BV, BF), (DV, DF), on_inner = _ball_and_dome(cut=0.3, wall=0.1, gap=0.1)
+    drop = hollows_input(DV, DF, BV, BF, 0.1)
+    assert igl.facet_components(DF)[0] == 1
+    assert drop[on_inner].all()
+    assert not drop[~on_inner].any()
+    e_input = completion_score(V, F, BV, BF, n_points=100_000, rng=0)
+    e_dome = completion_score(V, F, *_with_fill(BV, BF, DV, DF), n_points=100_000, rng=0)
+    kept = submesh(DV, DF, ~drop)[:2]
+    e_kept = completion_score(V, F, *_with_fill(BV, BF, *kept), n_points=100_000, rng=0)
+    assert e_dome < e_input + 0.1
+    assert e_kept > 0.99
+
+
+def test_the_inner_side_of_a_ring_over_a_hollow_cup_is_kept():
+    cup = cylinder_cup(n_theta=128, step=0.02)
+    c = cup.V[cup.F].mean(axis=1)
+    BV, BF = submesh(cup.V, cup.F, c[:, 1] < 0.7)[:2]
+    radius = np.hypot(c[:, 0], c[:, 2])
+    # The ring's outer side stops short of the break, as over the ball.
+    RV, RF = submesh(cup.V, cup.F, (c[:, 1] > 0.7) & ~((radius > 0.475) & (c[:, 1] < 0.8)))[:2]
+    assert not hollows_input(RV, RF, BV, BF, 0.05).any()

@@ -2,6 +2,7 @@ import igl
 import numpy as np
 import pytest
 from helpers import box_mesh, sphere_mesh
+from solids import cylinder_cup
 
 from core.meshutil import (
     boundary_edge_faces,
@@ -14,6 +15,7 @@ from core.meshutil import (
     occupancy,
     ragged_ranges,
     signed_volume,
+    smooth_parts,
     split_long_triangles,
     submesh,
     values_on_clean,
@@ -176,6 +178,27 @@ def test_boundary_or_crease_edge_faces_of_a_box_a_sphere_and_a_cap():
     sub_V, sub_F, _ = submesh(SV, SF, (SV[SF][:, :, 2] > 0).all(axis=1))
     assert np.array_equal(boundary_or_crease_edge_faces(sub_V, sub_F, 60.0),
                           boundary_edge_faces(sub_F, len(sub_V)))
+
+
+def test_smooth_parts_of_a_box_and_of_a_cup_come_apart_at_their_creases():
+    V, F = box_mesh(subdivisions=2)
+    parts = smooth_parts(V, F, 60.0)
+    assert parts.max() + 1 == 6
+    normals = igl.per_face_normals(V, F, np.array([0.0, 0.0, 1.0]))
+    for c in range(6):  # each part is one side of the box: one normal
+        assert np.allclose(normals[parts == c], normals[parts == c][0])
+    assert not smooth_parts(V, F, 95.0).any()
+    # The cup's section turns at right angles: bottom, outer wall, rim, inner wall, floor.
+    cup = cylinder_cup(n_theta=64, step=0.05)
+    parts = smooth_parts(cup.V, cup.F, 60.0)
+    assert parts.max() + 1 == 5
+    c = cup.V[cup.F].mean(axis=1)
+    radius = np.hypot(c[:, 0], c[:, 2])
+    inner_wall = (np.abs(radius - 0.45) < 0.01) & (c[:, 1] > 0.1) & (c[:, 1] < 0.9)
+    outer_wall = (radius > 0.49) & (c[:, 1] > 0.1) & (c[:, 1] < 0.9)
+    assert len(np.unique(parts[inner_wall])) == 1 and len(np.unique(parts[outer_wall])) == 1
+    assert parts[inner_wall][0] != parts[outer_wall][0]
+    assert len(smooth_parts(V, F[:0], 60.0)) == 0
 
 
 def test_is_watertight_for_a_closed_box_but_not_an_open_or_flipped_one():
