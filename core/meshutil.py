@@ -472,7 +472,9 @@ def boundary_or_crease_edge_faces(V, F, angle):
 
     A closed scan of a broken pot has no boundary at its break: its surface
     turns there, at a crease, onto the break face. An edge is creased when
-    the normals of its two faces differ by more than `angle` degrees.
+    the normals of its two faces differ by more than `angle` degrees; a
+    zero-area face has no normal, so its edges count as creases (at angles
+    under 90 degrees).
 
     Parameters
     ----------
