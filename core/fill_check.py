@@ -433,8 +433,10 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     blame = (negative / np.maximum(negative.sum(axis=0), 1e-300)).sum(axis=1)
     credit = (positive / np.maximum(positive.sum(axis=0), 1e-300)).sum(axis=1)
     drop = (blame > credit)[part]
-    return drop | _hollowing_sides(fill_V, fill_F, ~drop, P, w_base, inside, original_V,
-                                   original_F, reach)
+    if drop.any():  # the kept fill's own (the fast winding number is not exactly additive)
+        total = w_base + winding_number(fill_V, fill_F[~drop], P)
+    return drop | _hollowing_sides(fill_V, fill_F, ~drop, P, w_base, total, inside,
+                                   original_V, original_F, reach)
 
 
 def _faces_deep_inside(fill_V, fill_F, original_V, original_F, thickness, length):
@@ -464,28 +466,26 @@ def _faces_deep_inside(fill_V, fill_F, original_V, original_F, thickness, length
     return deep.sum() > 0.5 * len(corners)
 
 
-def _hollowing_sides(fill_V, fill_F, keep, P, w_base, inside, original_V, original_F, thickness):
+def _hollowing_sides(fill_V, fill_F, keep, P, w_base, total, inside, original_V, original_F,
+                     thickness):
     """The sides of the kept fill whose removal loses less of the input's inside (l,) bool.
 
     `P` (p, 3) are the grid points, `w_base` their winding number of the
-    input (with fill kept before), `inside` those the input has inside;
-    only a side facing the inside of a solid lump of the input
-    (`_faces_deep_inside`) is a candidate.
+    input (with fill kept before), `total` that with the kept fill, `inside`
+    those the input has inside; only a side facing the inside of a solid
+    lump of the input (`_faces_deep_inside`) is a candidate.
     """
     drop = np.zeros(len(fill_F), dtype=bool)
-    if not keep.any():
-        return drop
-    side = np.full(len(fill_F), -1)
-    side[keep] = smooth_parts(fill_V, fill_F[keep], SIDE_CREASE_ANGLE)
-    total = w_base + winding_number(fill_V, fill_F[keep], P)
 
     def balance(total):
         lost = int((inside & (total < 0.5)).sum())
         return lost, int(((w_base < 0.5) & (total >= 0.5)).sum()) - lost
 
     lost, net = balance(total)
-    if lost == 0:
+    if lost == 0 or not keep.any():
         return drop
+    side = np.full(len(fill_F), -1)
+    side[keep] = smooth_parts(fill_V, fill_F[keep], SIDE_CREASE_ANGLE)
     sizes = np.bincount(side[keep])
     candidates = list(np.flatnonzero(sizes >= MIN_PART_FACES))
     length = float(np.linalg.norm(np.ptp(P, axis=0)))
