@@ -2,9 +2,11 @@
 
 Volumes come from occupancy at stratified random points (one uniform point
 per cell of a grid over the reference's bounding box), with inside decided
-by the generalised winding number (libigl's fast winding number) being above
-one half. That is robust to what repairs produce: open surfaces, overlapping
-closed parts (winding number 2 where they overlap) and self-intersections.
+by the generalised winding number being above one half: libigl's fast one,
+and the exact one where the fast one is too near one half to tell (just
+across an open border). That is robust to what repairs produce: open
+surfaces, overlapping closed parts (winding number 2 where they overlap) and
+self-intersections.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ class CompletionReference:
         pad = padding * bounding_box_diagonal(clean.V)
         self.lo, self.hi = lo - pad, hi + pad
         self.points, self.cell_volume = stratified_points(self.lo, self.hi, self.n_points, self.rng)
-        self.inside = occupancy(clean.V, clean.F, self.points)
+        self.inside = occupancy(clean.V, clean.F, self.points, exact=True)
         self.volume = float(self.inside.sum()) * self.cell_volume
 
     def score(self, V, F, *, progress=None):
@@ -80,7 +82,7 @@ class CompletionReference:
         if F.min() < 0 or F.max() >= len(V):
             raise ValueError("repaired F indexes vertices that do not exist")
         report(progress, 0.0, "occupancy of the repair")
-        inside = occupancy(V, F, self.points)
+        inside = occupancy(V, F, self.points, exact=True)
         both = float((inside & self.inside).sum()) * self.cell_volume
         either = float((inside | self.inside).sum()) * self.cell_volume
         # Whatever of C lies outside the sampled box counts towards the union only.
@@ -89,7 +91,7 @@ class CompletionReference:
             report(progress, 0.5, "occupancy of the repair outside the reference box")
             points, cell_volume = stratified_points(lo, hi, self.n_points, self.rng)
             outside = ((points < self.lo) | (points > self.hi)).any(axis=1)
-            either += float(occupancy(V, F, points[outside]).sum()) * cell_volume
+            either += float(occupancy(V, F, points[outside], exact=True).sum()) * cell_volume
         report(progress, 1.0, "done")
         return both / either if either > 0 else 0.0
 

@@ -373,7 +373,9 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     connected fill parts whose winding number there is negative, in
     proportion, and each point the fill turns inside is credited likewise to
     the parts whose winding number is positive; a part blamed for more points
-    than it is credited with is dropped.
+    than it is credited with is dropped. Of the parts kept, one that the grid
+    without it shows to add no more than it takes, beyond the count's own
+    noise, is dropped too (`_hollowing_parts`).
 
     Where the input is a solid lump (a closed scan of a vessel's outside, its
     top then lost), the inner side of a revolved wall across the loss faces
@@ -415,11 +417,12 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     w_base = w_input + (winding_number(*others, P) if others is not None else 0.0)
     w_fill = winding_number(fill_V, fill_F, P)
     inside = (w_input > 0.5) & (w_base >= 0.5)
+    outside = w_base < 0.5
     total = w_base + w_fill
     lost = inside & (total < 0.5)
     if not lost.any():
         return drop
-    gained = (w_base < 0.5) & (total >= 0.5)
+    gained = outside & (total >= 0.5)
     _, part = igl.facet_components(fill_F)
     # Both sets thinned by one stride, so that blame and credit stay comparable.
     lost_at, gained_at = np.flatnonzero(lost), np.flatnonzero(gained)
@@ -435,8 +438,60 @@ def hollows_input(fill_V, fill_F, original_V, original_F, reach, *, others=None,
     drop = (blame > credit)[part]
     if drop.any():  # the kept fill's own (the fast winding number is not exactly additive)
         total = w_base + winding_number(fill_V, fill_F[~drop], P)
-    return drop | _hollowing_sides(fill_V, fill_F, ~drop, P, w_base, total, inside,
+    parts_drop, total = _hollowing_parts(fill_V, fill_F, part, drop, P, total, inside, outside)
+    drop |= parts_drop
+    return drop | _hollowing_sides(fill_V, fill_F, ~drop, P, total, inside, outside,
                                    original_V, original_F, reach)
+
+
+def _balance(total, inside, outside):
+    """Grid points of the input's inside turned outside, and gained minus lost (int, int)."""
+    lost = int((inside & (total < 0.5)).sum())
+    return lost, int((outside & (total >= 0.5)).sum()) - lost
+
+
+def _hollowing_parts(fill_V, fill_F, part, drop, P, total, inside, outside):
+    """The kept connected parts that do not clearly add more than they take.
+
+    The share of blame and credit splits a point among the parts whose
+    winding number there has the right sign; once the worst are dropped, a
+    part kept by its share may still take about as much of the input's
+    inside as it adds (its credit was shared with a dropped neighbour). Each
+    kept part whose winding number is negative at a lost point is weighed
+    against the grid without it: it takes the points lost only with it, and
+    adds those gained only with it and those lost only without it (points
+    gained only without it are no evidence: without a wall's inner side the
+    fill may enclose a vessel's hollow). A part that takes any stays only
+    where it adds more than it takes by more than the square root of the two
+    (the count's own noise). The worst goes first and the rest are weighed
+    again. `part` (l,) are the fill's connected parts, `drop` (l,) bool
+    those dropped; returns the parts dropped here (l,) bool and `total`
+    without them.
+    """
+    dropped = np.zeros(len(fill_F), dtype=bool)
+    lost = inside & (total < 0.5)
+    if not lost.any():
+        return dropped, total
+    candidates = [c for c in np.unique(part[~drop])
+                  if winding_number(fill_V, fill_F[part == c], P[lost]).min() < 0.0]
+    w_part = {c: winding_number(fill_V, fill_F[part == c], P) for c in candidates}
+    while candidates:
+        gained = outside & (total >= 0.5)
+        margins = {}
+        for c in candidates:
+            without = total - w_part[c]
+            lost_without = inside & (without < 0.5)
+            takes = np.sum(lost & ~lost_without)
+            adds = np.sum(gained & (without < 0.5)) + np.sum(lost_without & ~lost)
+            margins[c] = adds - takes - np.sqrt(adds + takes) if takes else np.inf
+        worst = min(candidates, key=margins.get)
+        if margins[worst] > 0.0:
+            break
+        dropped |= part == worst
+        total = total - w_part[worst]
+        lost = inside & (total < 0.5)
+        candidates.remove(worst)
+    return dropped, total
 
 
 def _faces_deep_inside(fill_V, fill_F, original_V, original_F, thickness, length):
@@ -466,22 +521,18 @@ def _faces_deep_inside(fill_V, fill_F, original_V, original_F, thickness, length
     return deep.sum() > 0.5 * len(corners)
 
 
-def _hollowing_sides(fill_V, fill_F, keep, P, w_base, total, inside, original_V, original_F,
+def _hollowing_sides(fill_V, fill_F, keep, P, total, inside, outside, original_V, original_F,
                      thickness):
     """The sides of the kept fill whose removal loses less of the input's inside (l,) bool.
 
-    `P` (p, 3) are the grid points, `w_base` their winding number of the
-    input (with fill kept before), `total` that with the kept fill, `inside`
-    those the input has inside; only a side facing the inside of a solid
-    lump of the input (`_faces_deep_inside`) is a candidate.
+    `P` (p, 3) are the grid points, `total` their winding number of the
+    input with the kept fill (and fill kept before), `inside` and `outside`
+    those the input (with fill kept before) has inside and outside; only a
+    side facing the inside of a solid lump of the input
+    (`_faces_deep_inside`) is a candidate.
     """
     drop = np.zeros(len(fill_F), dtype=bool)
-
-    def balance(total):
-        lost = int((inside & (total < 0.5)).sum())
-        return lost, int(((w_base < 0.5) & (total >= 0.5)).sum()) - lost
-
-    lost, net = balance(total)
+    lost, net = _balance(total, inside, outside)
     if lost == 0 or not keep.any():
         return drop
     side = np.full(len(fill_F), -1)
@@ -500,7 +551,7 @@ def _hollowing_sides(fill_V, fill_F, keep, P, w_base, total, inside, original_V,
                           if _faces_deep_inside(fill_V, fill_F[side == c], original_V,
                                                 original_F, thickness, length)]
         w_side = {c: winding_number(fill_V, fill_F[side == c], P) for c in candidates}
-        trials = {c: balance(total - w) for c, w in w_side.items()}
+        trials = {c: _balance(total - w, inside, outside) for c, w in w_side.items()}
         better = [c for c, (n_lost, n_net) in trials.items() if n_lost < lost and n_net > net]
         if not better:
             break

@@ -18,6 +18,11 @@ from scipy.sparse import csgraph
 INSIDE_WINDING = 0.5
 # `occupancy` halves triangles longer than this many times the median longest edge.
 LONG_TRIANGLE = 2.0
+# libigl's fast winding number is within about 0.0025 of the exact one (measured on real
+# scans and generated pots); `occupancy(..., exact=True)` re-evaluates exactly the points
+# within twice that of one half, up to this many point-triangle pairs.
+EXACT_BAND = 0.005
+EXACT_BUDGET = 2_000_000_000
 
 
 def bounding_box_diagonal(V):
@@ -213,7 +218,7 @@ def foot_on_line(point, direction, X):
     return point + np.multiply.outer((X - point) @ direction, direction)
 
 
-def occupancy(V, F, points):
+def occupancy(V, F, points, *, exact=False):
     """Whether each point is inside the mesh (V, F): generalised winding number above one half.
 
     Parameters
@@ -223,6 +228,11 @@ def occupancy(V, F, points):
         Need not be closed: the winding number degrades gracefully on open,
         overlapping or self-intersecting surfaces.
     points : (p, 3) float
+    exact : bool
+        Re-evaluate with the exact winding number the points whose fast one
+        is within `EXACT_BAND` of one half (beside an open border the fast
+        one can be on the wrong side), where they are few enough
+        (`EXACT_BUDGET` point-triangle pairs).
 
     Returns
     -------
@@ -242,7 +252,14 @@ def occupancy(V, F, points):
     if limit > 0 and long.any():
         V, halves = split_long_triangles(V, F[long], np.sqrt(limit))
         F = np.concatenate([F[~long], halves])
-    return winding_number(V, F, points) > INSIDE_WINDING
+    w = winding_number(V, F, points)
+    if exact:
+        import igl
+
+        near = np.flatnonzero(np.abs(w - INSIDE_WINDING) < EXACT_BAND)
+        if 0 < len(near) * len(F) <= EXACT_BUDGET:
+            w[near] = igl.winding_number(V, F, np.ascontiguousarray(points[near], dtype=float))
+    return w > INSIDE_WINDING
 
 
 def winding_number(V, F, points):

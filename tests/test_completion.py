@@ -61,6 +61,20 @@ def test_overlapping_closed_parts_and_open_surfaces_are_handled():
     np.testing.assert_array_equal(occupancy(*box([0, 0, 0], [1, 1, 1]), points), [True, False])
 
 
+def test_an_open_end_is_decided_by_the_exact_winding_number():
+    """A box without its bottom encloses the box: just across the open end, where the fast
+    winding number is within a thousandth of one half (and some points come out on the wrong
+    side), the exact one decides."""
+    V, F = box([0, 0, 0], [1, 1, 1], subdivisions=4)
+    open_F = F[V[F].mean(axis=1)[:, 2] > 1e-9]
+    rng = np.random.default_rng(5)
+    across = np.column_stack([rng.uniform(0.05, 0.95, (4000, 2)), rng.uniform(-1e-3, 1e-3, 4000)])
+    inside = occupancy(V, open_F, across, exact=True)
+    np.testing.assert_array_equal(inside, across[:, 2] > 0)
+    reference = CompletionReference(V, F, n_points=200_000, rng=4)
+    assert reference.score(V, open_F) == pytest.approx(1.0, abs=1e-4)
+
+
 def test_same_seed_same_score():
     A = sphere([0, 0, 0], 1.0)
     B = sphere([0.3, 0, 0], 1.0)

@@ -94,6 +94,20 @@ def test_the_band_beside_the_input_scores_below_it(puck):
     assert e_band < e_input - 0.02
 
 
+def test_a_part_that_adds_about_what_it_takes_is_dropped(puck):
+    """A disc below the open floor, facing up, turns the input's barely-inside region above it
+    outside and the region below it inside, about as much of each: it is dropped, where a
+    share of blame no larger than its share of credit had kept it (the repair then scored
+    under 0.9 against the intact puck)."""
+    (V, F), (BV, BF) = puck
+    DV, DF = disc(0.5, -0.03)
+    DF = DF[:, ::-1]
+    assert hollows_input(DV, DF, BV, BF, 0.1).all()
+    e_disc = completion_score(V, F, np.vstack([BV, DV]), np.vstack([BF, DF + len(BV)]),
+                              n_points=100_000, rng=0)
+    assert e_disc < completion_score(V, F, BV, BF, n_points=100_000, rng=0) - 0.05
+
+
 def _ball_and_dome(cut, wall, gap):
     """A solid unit ball, the ball without its faces above `cut`, and a dome over the loss.
 
