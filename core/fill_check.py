@@ -46,6 +46,13 @@ MAX_SIDE_STEPS = 1000
 SIDE_ROUNDS = 3
 # About this many of the points the fill turns outside (or inside) are put down to its parts.
 HOLLOWS_SAMPLES = 4000
+# The top of the support is a break all round where, in this share of TOP_SECTORS sectors
+# around the axis, its highest point lies within TOP_BREAK_REACH of the break reach from a
+# break, and those points' heights spread over TOP_LEVEL_SPREAD wall thicknesses.
+TOP_SECTORS = 36
+TOP_BREAK_SHARE = 0.9
+TOP_BREAK_REACH = 0.25
+TOP_LEVEL_SPREAD = 0.15
 # A closed scan's surface turns onto its break faces at creases of more than this many
 # degrees (the copies' blend uses the same default, `BLEND_CREASE_ANGLE`).
 BREAK_CREASE_ANGLE = 60.0
@@ -321,6 +328,54 @@ class BreakEnds:
         return _near_edges(points, self.V, self.edges, self.reach)
 
 
+def top_is_a_break(V, F, axis, breaks, thickness):
+    """Whether the input's support ends at a break all round at its top.
+
+    Around the axis in `TOP_SECTORS` sectors, the highest vertex of the
+    input in each (along `axis.direction`, the profile's up) is at a break
+    when it lies within `TOP_BREAK_REACH` of the reach of `breaks` from where
+    the wall ends; the top is a break when `TOP_BREAK_SHARE` of the sectors
+    that hold any are, and those highest points are not level (their
+    heights' spread is over `TOP_LEVEL_SPREAD` wall thicknesses: an edge level
+    all round is a rim, or a clean cut that cannot be told from one). Nothing
+    above it shows how the vessel went on: a neck lost all round with no lip
+    sherd left. A rim scanned from one side is an open edge too, which this
+    tells from a break only by its being level.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    axis : Axis
+    breaks : BreakEnds
+    thickness : float
+        The wall thickness.
+
+    Returns
+    -------
+    bool
+    """
+    used = np.unique(F)
+    if len(used) == 0 or len(breaks.edges) == 0:
+        return False
+    Q = (np.asarray(V, dtype=float)[used] - axis.point) @ frame_from_axis(axis).T
+    angle = np.arctan2(Q[:, 2], Q[:, 0])
+    sector = np.minimum(((angle + np.pi) / (2 * np.pi) * TOP_SECTORS).astype(int),
+                        TOP_SECTORS - 1)
+    order = np.lexsort((Q[:, 1], sector))
+    last = np.r_[sector[order][1:] != sector[order][:-1], True]
+    highest = order[last]
+    if np.std(Q[highest, 1]) <= TOP_LEVEL_SPREAD * thickness:
+        return False
+    at_break = _near_edges(V[used][highest], breaks.V, breaks.edges, TOP_BREAK_REACH * breaks.reach)
+    return bool(at_break.mean() >= TOP_BREAK_SHARE)
+
+
+TOP_NOTE = ("no top: the wall's highest part along the axis is a break (or an edge scanned "
+            "from one side) all round, and nothing above it shows how the vessel went on; "
+            "the fill stops there and none is invented")
+
+
 def _near_edges(points, V, edges, reach):
     """Which points (k, 3) lie within about `reach` of the edges (e, 2) of V: (k,) bool."""
     if len(edges) == 0:
@@ -461,9 +516,10 @@ def _hollowing_parts(fill_V, fill_F, part, drop, P, total, inside, outside):
     against the grid without it: it takes the points lost only with it, and
     adds those gained only with it and those lost only without it (points
     gained only without it are no evidence: without a wall's inner side the
-    fill may enclose a vessel's hollow). A part that takes any stays only
-    where it adds more than it takes by more than the square root of the two
-    (the count's own noise). The worst goes first and the rest are weighed
+    fill may enclose a vessel's hollow). A part that takes any, and fewer
+    than the grid without it gains, is one side of a wall and is not weighed
+    here; any other that takes some stays only where it adds more than it
+    takes by more than the square root of the two (the count's own noise). The worst goes first and the rest are weighed
     again. `part` (l,) are the fill's connected parts, `drop` (l,) bool
     those dropped; returns the parts dropped here (l,) bool and `total`
     without them.
@@ -483,7 +539,9 @@ def _hollowing_parts(fill_V, fill_F, part, drop, P, total, inside, outside):
             lost_without = inside & (without < 0.5)
             takes = np.sum(lost & ~lost_without)
             adds = np.sum(gained & (without < 0.5)) + np.sum(lost_without & ~lost)
-            margins[c] = adds - takes - np.sqrt(adds + takes) if takes else np.inf
+            opens = np.sum(outside & (total < 0.5) & (without >= 0.5))
+            margins[c] = (adds - takes - np.sqrt(adds + takes) if 0 < takes >= opens
+                          else np.inf)
         worst = min(candidates, key=margins.get)
         if margins[worst] > 0.0:
             break

@@ -541,6 +541,8 @@ def _wall_end(B, rows, end_row, thickness):
     """
     outer, widths, used = [], [], []
     for row in rows:
+        if not 0 <= row < B.shape[0]:
+            continue
         cols = np.flatnonzero(B[row])
         if len(cols) == 0:
             continue

@@ -22,7 +22,8 @@ import igl
 import numpy as np
 
 from .axis import Axis
-from .fill_check import BreakEnds, check_fill, describe_failures, drop_small_parts
+from .fill_check import (TOP_NOTE, BreakEnds, check_fill, describe_failures, drop_small_parts,
+                         top_is_a_break)
 from .meshutil import bounding_box_diagonal, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
@@ -171,6 +172,8 @@ def repair_auto(V, F, axis: Axis, support_mask, settings=None, *, rng=None, prog
             notes.append(f"the profile fills {len(PF)} triangles where neither the input nor "
                          "a rotated copy shows the surface")
         notes += [n for n in profile.notes if n not in notes]
+        if top_is_a_break(OV, OF, axis, breaks, profile.wall_thickness):
+            notes.append(TOP_NOTE)
     timings["check"] = time.perf_counter() - t
 
     fill_V = np.vstack([RV, PV])

@@ -17,7 +17,7 @@ import igl
 import numpy as np
 
 from .axis import Axis, frame_from_axis
-from .fill_check import BreakEnds
+from .fill_check import TOP_NOTE, BreakEnds, top_is_a_break
 from .meshutil import signed_volume, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report
@@ -245,6 +245,10 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
     report(progress, 1.0, "done")
     notes = list(profile.notes)
     notes.append(f"{int(far.sum())} of {len(solid_F)} solid faces are new (fill)")
+    if breaks is None:
+        breaks = BreakEnds(clean.V, clean.F, profile.wall_thickness)
+    if top_is_a_break(clean.V, clean.F, axis, breaks, profile.wall_thickness):
+        notes.append(TOP_NOTE)
     if measured:
         notes.append(f"fill fitted to the surface beside it ({measured} vertices measured; "
                      f"median shift {shift / diag:.2%} of the diagonal)")

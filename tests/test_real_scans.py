@@ -253,7 +253,7 @@ def test_a_profile_that_took_a_handle_root_for_wall_adds_no_skin_beside_the_wall
     assert any("doubles wall" in note for note in result.notes), result.notes
 
 
-def _assert_cut_base_repairs_keep_the_input(stem, height, check):
+def _assert_cut_base_repairs_keep_the_input(stem, height, check, seed=0):
     """A scan with its bottom cut off at `height` of its height (benchmarks/base_inference.py,
     true axis): revolve and auto score at least the input, and the fill check's `check` acted."""
     from benchmarks.base_inference import base_up_direction, cut_bottom
@@ -264,11 +264,11 @@ def _assert_cut_base_repairs_keep_the_input(stem, height, check):
     intact = scan(stem)
     up = base_up_direction(intact.V, intact.axis)
     V, F = cut_bottom(intact.V, intact.F, intact.axis.point, up, height)
-    reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=0)
+    reference = CompletionReference(intact.V, intact.F, n_points=100_000, rng=seed)
     e_input = reference.score(V, F)
     repairer = Repairer(V, F, intact.axis, symmetric_support(V, intact.axis, F=F).mask)
     for mode in ("revolve", "auto"):
-        result = repairer.run(mode=mode, rng=0)
+        result = repairer.run(mode=mode, rng=seed)
         assert reference.score(*result.repaired) >= e_input, mode
         assert any(check in note for note in result.notes), result.notes
 
@@ -290,6 +290,33 @@ def test_fill_that_turns_the_input_inside_outside_is_dropped(stem):
     axis, turned it outside (the pitcher: won back -0.15 in every mode, the ramekin -0.01).
     The fill check drops fill parts that take more of the input's inside than they add."""
     _assert_cut_base_repairs_keep_the_input(stem, 0.07, "hollows input")
+
+
+def test_a_fill_part_that_adds_about_what_it_takes_is_dropped():
+    """benchmarks/base_inference.py, seed 1: the plate's foot ring cut at 0.07 of its height.
+    The fill's parts at the cut foot took about as much of the plate's thin floor as they
+    enclosed; one was kept on its share of the credit (E below the input's by 0.001). A kept
+    part that does not add more than it takes, beyond the count's noise, is dropped."""
+    _assert_cut_base_repairs_keep_the_input("plant_plate_s11", 0.07, "hollows input", seed=1)
+
+
+def test_a_lip_sherd_at_the_top_of_the_section_is_bridged_to_the_body():
+    """The dog bowl with its band from 0.65 of the height lost, a quarter of the lip left:
+    the bridge to the lip sherd read the sherd's wall end on rows above the top of the
+    section's image (an IndexError). It reads the rows the image has."""
+    from core.profile import extract_profile
+    from core.support import symmetric_support
+    from core.validate import validate_mesh
+    from devtools.synthetic import break_band
+
+    intact = scan("dog_bowl_ceramic")
+    broken = break_band(intact, 0.65, 1.05, fragment=0.25, rng=1)
+    clean = validate_mesh(broken.V, broken.F)
+    mask = symmetric_support(clean.V, intact.axis, F=clean.F).mask
+    profile = extract_profile(clean.V, clean.F, intact.axis, mask, rng=0, validated=True)
+    heights = (clean.V - intact.axis.point) @ intact.axis.direction
+    assert profile.height_range[1] > heights.max() - profile.wall_thickness
+    assert any("bridged a gap" in note for note in profile.notes)
 
 
 @pytest.mark.parametrize("damage", ["chunk", "rim + lip sherd", "fractured"])

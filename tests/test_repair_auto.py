@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core.completion import CompletionReference
-from core.fill_check import check_fill, doubled_wall, polygon_signed_distance
+from core.fill_check import TOP_NOTE, check_fill, doubled_wall, polygon_signed_distance
 from core.profile import extract_profile
 from core.repair import MODES, Repairer, repair
 from core.support import symmetric_support
@@ -63,9 +63,21 @@ def test_a_neck_lost_all_round_is_filled_from_the_profile_and_the_lip_from_copie
     assert ((h > 0.72) & (h < 0.85)).sum() > 100
     assert any("smooth wall" in note for note in result.notes)
     assert any("from the profile" in note for note in result.notes)
+    assert TOP_NOTE not in result.notes  # the lip sherd shows the top
     # Rotate mode alone has no copy at heights lost all round: the reason for auto mode.
     rotated = repair(broken.V, broken.F, broken.axis, mask, mode="rotate", rng=0)
     assert won_back(after, before) > won_back(reference.score(*rotated.repaired), before) + 0.2
+
+
+def test_a_neck_lost_with_nothing_above_is_said_so_and_not_invented():
+    _, broken, mask, _ = broken_case("bottle", 3, low=0.62, high=1.05)
+    highest = heights_of(broken.V, broken.axis).max()
+    for mode in ("auto", "revolve"):
+        result = repair(broken.V, broken.F, broken.axis, mask, mode=mode, rng=0)
+        assert TOP_NOTE in result.notes, mode
+        # The fill stops at the break: it rises no higher than a wall thickness above it.
+        fill_h = heights_of(result.fill[0], broken.axis)
+        assert fill_h.max() < highest + result.profile.wall_thickness, mode
 
 
 def test_a_base_lost_all_round_with_a_foot_sherd_is_joined_across(base_with_foot):
@@ -82,6 +94,7 @@ def test_a_base_lost_with_nothing_below_is_inferred_only_when_asked_and_said_so(
     before = reference.score(broken.V, broken.F)
     plain = repair(broken.V, broken.F, broken.axis, mask, rng=0)
     assert any("none is invented" in note for note in plain.notes)
+    assert TOP_NOTE not in plain.notes  # the rim survives
     assert not plain.profile.has_base
     plain_after = reference.score(*plain.repaired)
     assert plain_after >= before
