@@ -519,10 +519,10 @@ def _hollowing_parts(fill_V, fill_F, part, drop, P, total, inside, outside):
     fill may enclose a vessel's hollow). A part that takes any, and fewer
     than the grid without it gains, is one side of a wall and is not weighed
     here; any other that takes some stays only where it adds more than it
-    takes by more than the square root of the two (the count's own noise). The worst goes first and the rest are weighed
-    again. `part` (l,) are the fill's connected parts, `drop` (l,) bool
-    those dropped; returns the parts dropped here (l,) bool and `total`
-    without them.
+    takes by more than the square root of the two (the count's own noise).
+    The worst goes first and the rest are weighed again. `part` (l,) are the
+    fill's connected parts, `drop` (l,) bool those dropped; returns the parts
+    dropped here (l,) bool and `total` without them.
     """
     dropped = np.zeros(len(fill_F), dtype=bool)
     lost = inside & (total < 0.5)

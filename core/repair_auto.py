@@ -22,8 +22,14 @@ import igl
 import numpy as np
 
 from .axis import Axis
-from .fill_check import (TOP_NOTE, BreakEnds, check_fill, describe_failures, drop_small_parts,
-                         top_is_a_break)
+from .fill_check import (
+    TOP_NOTE,
+    BreakEnds,
+    check_fill,
+    describe_failures,
+    drop_small_parts,
+    top_is_a_break,
+)
 from .meshutil import bounding_box_diagonal, submesh, support_on_clean
 from .profile import Profile, extract_profile
 from .progress import report, sub_progress
