@@ -329,7 +329,7 @@ class BreakEnds:
 
 
 def top_is_a_break(V, F, axis, breaks, thickness):
-    """Whether the input's support ends at a break all round at its top.
+    """Whether the input ends at a break all round at its top.
 
     Around the axis in `TOP_SECTORS` sectors, the highest vertex of the
     input in each (along `axis.direction`, the profile's up) is at a break
