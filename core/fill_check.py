@@ -358,7 +358,8 @@ def top_is_a_break(V, F, axis, breaks, thickness):
     used = np.unique(F)
     if len(used) == 0 or len(breaks.edges) == 0:
         return False
-    Q = (np.asarray(V, dtype=float)[used] - axis.point) @ frame_from_axis(axis).T
+    X = np.asarray(V, dtype=float)[used]
+    Q = (X - axis.point) @ frame_from_axis(axis).T
     angle = np.arctan2(Q[:, 2], Q[:, 0])
     sector = np.minimum(((angle + np.pi) / (2 * np.pi) * TOP_SECTORS).astype(int),
                         TOP_SECTORS - 1)
@@ -367,7 +368,7 @@ def top_is_a_break(V, F, axis, breaks, thickness):
     highest = order[last]
     if np.std(Q[highest, 1]) <= TOP_LEVEL_SPREAD * thickness:
         return False
-    at_break = _near_edges(V[used][highest], breaks.V, breaks.edges, TOP_BREAK_REACH * breaks.reach)
+    at_break = _near_edges(X[highest], breaks.V, breaks.edges, TOP_BREAK_REACH * breaks.reach)
     return bool(at_break.mean() >= TOP_BREAK_SHARE)
 
 

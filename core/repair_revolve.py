@@ -52,9 +52,10 @@ class RevolveRepair:
         surface detail of the input are kept.
     profile : Profile
         The profile that was revolved.
-    breaks : core.fill_check.BreakEnds or None
+    breaks : core.fill_check.BreakEnds
         The input's break ends at the profile's wall thickness, found for
-        the seam fit (None without it), for the never-worse check to reuse.
+        the seam fit and the note on the top, for the never-worse check to
+        reuse.
     timings : dict
         Seconds per stage.
     notes : list of str
@@ -68,7 +69,7 @@ class RevolveRepair:
     repaired_V: np.ndarray
     repaired_F: np.ndarray
     profile: Profile
-    breaks: BreakEnds | None
+    breaks: BreakEnds
     timings: dict
     notes: list = field(default_factory=list)
 
@@ -233,9 +234,10 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
     report(progress, 0.7, "finding the fill")
     diag, _ = mesh_scale(clean.V)
     far = uncovered_faces(solid_V, solid_F, clean.V, clean.F, settings.fill_tolerance * diag)
-    fitted_V, measured, shift, breaks = solid_V, 0, 0.0, None
+    fitted_V, measured, shift = solid_V, 0, 0.0
+    # Where the input's wall ends: the fit and the note on the top use it, and the check after.
+    breaks = BreakEnds(clean.V, clean.F, profile.wall_thickness)
     if settings.fit_to_surface:
-        breaks = BreakEnds(clean.V, clean.F, profile.wall_thickness)
         fitted_V, measured, shift = fit_fill_to_input(solid_V, solid_F, far, clean.V, clean.F,
                                                       settings.fill_tolerance * diag,
                                                       profile.wall_thickness, breaks=breaks,
@@ -245,8 +247,6 @@ def repair_revolve(V, F, axis: Axis, support_mask=None, settings=None, *, rng=No
     report(progress, 1.0, "done")
     notes = list(profile.notes)
     notes.append(f"{int(far.sum())} of {len(solid_F)} solid faces are new (fill)")
-    if breaks is None:
-        breaks = BreakEnds(clean.V, clean.F, profile.wall_thickness)
     if top_is_a_break(clean.V, clean.F, axis, breaks, profile.wall_thickness):
         notes.append(TOP_NOTE)
     if measured:
